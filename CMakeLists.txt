@@ -1,0 +1,35 @@
+cmake_minimum_required(VERSION 3.25)
+project(spb VERSION 0.1.0 DESCRIPTION "Spherical parabolic blends for robot arms" LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+# SPB_FIRMWARE: bare-metal build (Cortex-M): core, hal and the firmware image only.
+option(SPB_FIRMWARE "Bare-metal build: core, hal and port/cortex_m only" OFF)
+option(SPB_BUILD_TESTS "Build the test suite" ON)
+option(SPB_BUILD_APPS "Build the spb command-line program" ON)
+option(SPB_BUILD_BENCH "Build the benchmarks (needs Google Benchmark)" ON)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(SpbFlags)
+
+find_package(Eigen3 3.4 REQUIRED CONFIG)
+
+add_subdirectory(core)
+add_subdirectory(hal)
+add_subdirectory(port)
+if(NOT SPB_FIRMWARE)
+  if(SPB_BUILD_APPS)
+    add_subdirectory(apps)
+  endif()
+  if(SPB_BUILD_BENCH)
+    add_subdirectory(bench)
+  endif()
+  if(SPB_BUILD_TESTS)
+    enable_testing()
+    add_subdirectory(tests)
+  endif()
+  include(SpbInstall)
+endif()

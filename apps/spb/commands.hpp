@@ -1,0 +1,10 @@
+#pragma once
+// The subcommands of the `spb` program. Each lives in its own file in this folder and is
+// listed in main.cpp. Conventions: exit 0 on success, 2 on invalid input or usage (one line
+// on stderr saying which input and what is wrong), 1 on a runtime failure.
+
+namespace spb::app {
+
+int plan_main(int argc, char** argv);
+
+}  // namespace spb::app

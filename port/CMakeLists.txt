@@ -1,0 +1,12 @@
+# Platform ports of the HAL. Each folder is one platform and owns its CMakeLists.txt.
+if(SPB_FIRMWARE)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cortex_m/CMakeLists.txt)
+    add_subdirectory(cortex_m)
+  endif()
+else()
+  foreach(platform sim linux)
+    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${platform}/CMakeLists.txt)
+      add_subdirectory(${platform})
+    endif()
+  endforeach()
+endif()

@@ -1,0 +1,29 @@
+# Test suite. Tests mirror the source folders; fakes live in fakes/, shared helpers in support/.
+# One executable per test file; ctest runs each with a label naming its area (core, hal, port,
+# apps, hil, cross, fuzz).
+find_package(GTest REQUIRED)
+
+add_library(spb_test_support STATIC support/alloc_counter.cpp)
+target_include_directories(spb_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support
+  ${CMAKE_CURRENT_SOURCE_DIR})
+
+# spb_add_test(NAME name SOURCES ... [LIBS ...] [LABELS ...] [TIMEOUT s] [ARGS ...])
+function(spb_add_test)
+  cmake_parse_arguments(T "" "NAME;TIMEOUT" "SOURCES;LIBS;LABELS;ARGS" ${ARGN})
+  add_executable(${T_NAME} ${T_SOURCES})
+  target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} spb_test_support GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${T_NAME} PRIVATE EIGEN_RUNTIME_NO_MALLOC
+    SPB_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SPB_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  spb_warnings(${T_NAME})
+  add_test(NAME ${T_NAME} COMMAND ${T_NAME} ${T_ARGS})
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 300)
+  endif()
+  set_tests_properties(${T_NAME} PROPERTIES LABELS "${T_LABELS}" TIMEOUT ${T_TIMEOUT})
+endfunction()
+
+foreach(area core hal port apps hil cross fuzz)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
+    add_subdirectory(${area})
+  endif()
+endforeach()
