@@ -1,7 +1,8 @@
 # spb::hal: hardware interfaces (clock, CAN bus, joint drives) and the protocols that sit only
 # on them (CANopen master, CiA 402).
-file(GLOB SPB_HAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-add_library(spb_hal STATIC ${SPB_HAL_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/include/spb/hal/clock.hpp)
+file(GLOB_RECURSE SPB_HAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/include/*.hpp)
+add_library(spb_hal STATIC ${SPB_HAL_SOURCES} ${CMAKE_CURRENT_LIST_FILE})
 add_library(spb::hal ALIAS spb_hal)
 set_target_properties(spb_hal PROPERTIES EXPORT_NAME hal OUTPUT_NAME spb_hal LINKER_LANGUAGE CXX)
 target_include_directories(spb_hal PUBLIC

@@ -1,0 +1,7 @@
+# Every *_test.cpp here is one test executable labelled "apps". Tests with special needs are
+# declared explicitly below the loop.
+file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+foreach(source ${tests})
+  get_filename_component(stem ${source} NAME_WE)
+  spb_add_test(NAME apps_${stem} SOURCES ${source} LIBS spb_hal spb_port_sim spb_port_linux LABELS apps)
+endforeach()
