@@ -3,7 +3,8 @@
 # apps, hil, cross, fuzz).
 find_package(GTest REQUIRED)
 
-add_library(spb_test_support STATIC support/alloc_counter.cpp)
+add_library(spb_test_support STATIC support/alloc_counter.cpp support/run_command.cpp)
+target_compile_definitions(spb_test_support PRIVATE SPB_BINARY_DIR="${PROJECT_BINARY_DIR}")
 target_include_directories(spb_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support
   ${CMAKE_CURRENT_SOURCE_DIR})
 
@@ -22,7 +23,7 @@ function(spb_add_test)
   set_tests_properties(${T_NAME} PROPERTIES LABELS "${T_LABELS}" TIMEOUT ${T_TIMEOUT})
 endfunction()
 
-foreach(area core hal port apps hil cross fuzz)
+foreach(area core hal port apps hil cross fuzz install)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()

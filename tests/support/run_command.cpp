@@ -1,0 +1,50 @@
+#include "run_command.hpp"
+
+#include <sys/wait.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <unistd.h>
+
+namespace spb::test {
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void write_file(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out << text;
+}
+
+std::string scratch_dir(const std::string& name) {
+  const std::filesystem::path dir = std::filesystem::path(SPB_BINARY_DIR) / "test-scratch" /
+                                    (name + "-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir.string();
+}
+
+CommandResult run_command(const std::string& command) {
+  static std::atomic<int> counter{0};
+  const std::string base = scratch_dir("cmd" + std::to_string(counter++));
+  const std::string out = base + "/stdout", err = base + "/stderr";
+  const std::string full = "(" + command + ") >'" + out + "' 2>'" + err + "' </dev/null";
+  const int raw = std::system(full.c_str());
+  CommandResult r;
+  if (raw != -1 && WIFEXITED(raw)) r.exit_status = WEXITSTATUS(raw);
+  r.out = read_file(out);
+  r.err = read_file(err);
+  std::filesystem::remove_all(base);
+  return r;
+}
+
+std::string spb_program() { return std::string(SPB_BINARY_DIR) + "/apps/spb"; }
+
+}  // namespace spb::test

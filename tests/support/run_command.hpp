@@ -1,0 +1,30 @@
+#pragma once
+// Runs a program as a child process for command-line tests: captures exit status, standard
+// output and standard error. Test-only (uses the shell and temporary files).
+
+#include <string>
+
+namespace spb::test {
+
+struct CommandResult {
+  int exit_status = -1;  ///< exit code, or 128 + signal number when killed by a signal
+  std::string out;
+  std::string err;
+};
+
+/// Runs `command` with /bin/sh (arguments must already be quoted) and waits for it.
+CommandResult run_command(const std::string& command);
+
+/// Path of the built `spb` program.
+std::string spb_program();
+
+/// A fresh empty scratch folder under the build tree, named after `name`.
+std::string scratch_dir(const std::string& name);
+
+/// Writes `text` to `path` (overwrites).
+void write_file(const std::string& path, const std::string& text);
+
+/// Reads a whole file ("" when missing).
+std::string read_file(const std::string& path);
+
+}  // namespace spb::test
