@@ -1,15 +1,35 @@
 #pragma once
-// API CONTRACT (helper "trajectory" implements; others may code against these declarations).
-// Spherical parabolic blend trajectory (the paper's Sect. IV-V, with NOTES.md corrections).
+// Spherical parabolic blend trajectory (the paper's Sect. IV-V, with the corrections of
+// NOTES.md). Rotation: constant-axis slerp between waypoints, and around each waypoint j the
+// paper's blend q = slerp(q_ij, q_jk; u_j) with u_ij ramping down to 1, u_jk ramping up from 0
+// and u_j of constant second derivative (eqs. 10-20, 29-30). Translation: straight lines with
+// the classic parabolic blend over the same windows (NOTES 5). Virtual end waypoints (NOTES 6):
+// q0 repeated at t0 + tb0/2 and qn at tn - tbn/2, so the first blend spans [t0, t0 + tb0], the
+// last [tn - tbn, tn], and the motion starts and ends at rest. Outside [t0, tn] the end pose is
+// held at rest (NOTES 8).
+//
+// Angular velocity and acceleration are analytic and exact. In a blend q = a q1 + b q2 with
+// a, b the slerp weights (quaternion.hpp) written as functions of u_j and
+// lambda = 1 - q1.q2 = |q1 - q2|^2 / 2, whose time derivatives are polynomial in q1, q2 and
+// their derivatives; this stays exact at theta -> 0 where the paper's eq. 31 divides by zero.
+// Conventions as in quaternion.hpp: Hamilton, world frame, SI units.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstdint>
 #include <span>
+#include <type_traits>
 
+#include "spb/quaternion.hpp"
 #include "spb/result.hpp"
 
 namespace spb {
+
+/// Waypoint capacity of the precompiled instantiations Trajectory<64, double> and <64, float>.
+inline constexpr int kDefaultTrajectoryCapacity = 64;
 
 /// One user waypoint: time t (s), blend time tb (s, > 0), position x (m, world), orientation q
 /// (unit Hamilton quaternion, tool in world).
@@ -41,6 +61,13 @@ struct Sample {
   std::int32_t index;  ///< user waypoint index (0..n-1) the region belongs to
 };
 
+/// How much of a Sample an evaluation computes; fields beyond the level are set to zero.
+enum class Eval : std::uint8_t {
+  Pose,          ///< x, q, region, index
+  Velocity,      ///< + v, omega
+  Acceleration,  ///< + a, alpha (everything)
+};
+
 /// Remembers the current piece so that time marching forward costs O(1) per sample.
 struct TrajectoryCursor {
   std::int32_t piece = 0;
@@ -50,21 +77,397 @@ struct TrajectoryCursor {
 /// generation is O(n), sampling O(1) with a cursor and O(log n) without.
 template <int Capacity, class Scalar = double>
 class Trajectory {
+  static_assert(Capacity >= 2, "a trajectory needs room for at least two waypoints");
+  static_assert(std::is_floating_point_v<Scalar>, "Scalar must be float or double");
+
  public:
-  /// Validates and precomputes. Errors (index = offending waypoint): TooFewWaypoints,
-  /// CapacityExceeded, NonFinite, NotUnitQuaternion, NonIncreasingTime, NonPositiveBlend,
-  /// BlendOverlap. On error the trajectory is left empty.
+  using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
+  using Quaternion = Eigen::Quaternion<Scalar>;
+
+  /// Largest accepted | |q| - 1 | of an input quaternion; within it q is normalised, beyond it
+  /// generate() fails with NotUnitQuaternion. 1e-6 for double, 1e-5 for float.
+  static constexpr Scalar kUnitNormTolerance = std::is_same_v<Scalar, float> ? Scalar(1e-5) : Scalar(1e-6);
+  /// Number of pieces (blends and linear regions) at full capacity.
+  static constexpr int kMaxPieces = 2 * Capacity - 1;
+
+  /// Validates and precomputes. Errors (index = offending waypoint): TooFewWaypoints (-1),
+  /// CapacityExceeded (index Capacity), NonFinite, NotUnitQuaternion, NonPositiveBlend,
+  /// NonIncreasingTime, BlendOverlap (index k of the neighbours k-1, k whose blend windows
+  /// overlap: [t0, t0+tb0] for the first waypoint, [tn-tbn, tn] for the last,
+  /// [tk - tbk/2, tk + tbk/2] otherwise; exact touch is allowed). Checks run waypoint by
+  /// waypoint in that order, so the lowest offending index is reported. Signs of consecutive
+  /// quaternions are aligned (q_(k-1).q_k >= 0). On error the trajectory is left empty.
+  /// O(n), no heap, real-time safe.
   Status generate(std::span<const Waypoint<Scalar>> waypoints) noexcept;
   /// Number of user waypoints (0 when empty).
-  [[nodiscard]] int size() const noexcept;
-  [[nodiscard]] Scalar start_time() const noexcept;
-  [[nodiscard]] Scalar end_time() const noexcept;
-  /// The user waypoint i (quaternion sign-aligned and normalised as used).
-  [[nodiscard]] const Waypoint<Scalar>& waypoint(int i) const noexcept;
-  /// Random access, O(log n). Real-time safe. Precondition: size() >= 2.
+  [[nodiscard]] int size() const noexcept { return count_; }
+  /// Time of the first waypoint (s); 0 when empty.
+  [[nodiscard]] Scalar start_time() const noexcept { return count_ > 0 ? waypoints_[0].t : Scalar(0); }
+  /// Time of the last waypoint (s); 0 when empty.
+  [[nodiscard]] Scalar end_time() const noexcept { return count_ > 0 ? waypoints_[last()].t : Scalar(0); }
+  /// The user waypoint i (quaternion sign-aligned and normalised as used). Precondition:
+  /// 0 <= i < size().
+  [[nodiscard]] const Waypoint<Scalar>& waypoint(int i) const noexcept { return waypoints_[index(i)]; }
+  /// Number of pieces: blends around each of the n waypoints and the n - 1 linear regions
+  /// between them (a linear region can have zero length when blends touch).
+  [[nodiscard]] int piece_count() const noexcept { return count_ > 0 ? 2 * count_ - 1 : 0; }
+  /// Start time of piece p (s): even p = blend around waypoint p/2, odd p = linear region
+  /// from waypoint (p-1)/2. Piece p ends where piece p+1 starts; the last ends at end_time().
+  [[nodiscard]] Scalar piece_start(int p) const noexcept { return piece_start_[index(p)]; }
+
+  /// Random access, O(log n). Real-time safe. Precondition: size() >= 2 (otherwise the
+  /// identity at rest, Region::Hold, index -1). t before t0, after tn or NaN: held end pose.
   [[nodiscard]] Sample<Scalar> sample(Scalar t) const noexcept;
-  /// Forward marching, O(1) amortised. Real-time safe.
+  /// Forward marching, O(1) amortised; going back in time falls back to a binary search.
+  /// Real-time safe.
   [[nodiscard]] Sample<Scalar> sample(Scalar t, TrajectoryCursor& cursor) const noexcept;
+  /// sample() restricted to a level of derivatives (cheaper for Pose and Velocity); fields
+  /// beyond the level are zero. Real-time safe.
+  template <Eval kLevel>
+  [[nodiscard]] Sample<Scalar> evaluate(Scalar t, TrajectoryCursor& cursor) const noexcept;
+
+ private:
+  static constexpr std::size_t kCapacity = static_cast<std::size_t>(Capacity);
+  static constexpr std::size_t kMaxKnots = kCapacity + 2;
+
+  struct Segment {           // constant-axis slerp from knot j to knot j + 1
+    Vector3 axis;            // unit world axis n of q_(j+1) q_j* (zero when the angle is 0)
+    Vector3 half_rotation;   // w = theta n, half the rotation vector of q_(j+1) q_j*
+    Vector3 omega;           // 2 w / (t_(j+1) - t_j), rad/s
+    Vector3 velocity;        // (x_(j+1) - x_j) / (t_(j+1) - t_j), m/s
+    Scalar theta{};          // 4-D angle between q_j and q_(j+1), rad
+    Scalar theta_sq{};       // theta^2
+    Scalar theta_rate{};     // theta / (t_(j+1) - t_j), rad/s
+  };
+  struct Blend {              // blend around knot j (between segments j-1 and j)
+    Vector3 x_start;          // position at the blend start, m
+    Vector3 accel;            // (v_jk - v_ij) / tb, m/s^2
+    Scalar start{};           // blend start time, s
+    Scalar tb{};              // blend duration, s
+    Scalar half_tb{};         // tb / 2
+    Scalar c_in{};            // 1 / (2 tb t_ij): 1 - u_ij = c_in (tb - dt)^2
+    Scalar c_out{};           // 1 / (2 tb t_jk): u_jk = c_out dt^2
+    Scalar u_accel{};         // u_j'' = 4 / tb^2 (eq. 29)
+  };
+
+  [[nodiscard]] static std::size_t index(int i) noexcept { return static_cast<std::size_t>(i); }
+  [[nodiscard]] std::size_t last() const noexcept { return index(count_ - 1); }
+  [[nodiscard]] int find_piece(Scalar t) const noexcept;
+  template <Eval kLevel>
+  [[nodiscard]] Sample<Scalar> evaluate_piece(Scalar t, int piece) const noexcept;
+  template <Eval kLevel>
+  void evaluate_linear(Scalar t, int segment, Sample<Scalar>& s) const noexcept;
+  template <Eval kLevel>
+  void evaluate_blend(Scalar t, int knot, Sample<Scalar>& s) const noexcept;
+  [[nodiscard]] Sample<Scalar> hold(std::size_t i) const noexcept;
+  void clear() noexcept { count_ = 0; }
+
+  int count_ = 0;
+  std::array<Waypoint<Scalar>, kCapacity> waypoints_{};
+  std::array<Scalar, kMaxKnots> knot_time_{};
+  std::array<Quaternion, kMaxKnots> knot_q_{};
+  std::array<Vector3, kMaxKnots> knot_x_{};
+  std::array<Segment, kMaxKnots - 1> segments_{};
+  std::array<Blend, kCapacity> blends_{};
+  std::array<Scalar, 2 * kCapacity - 1> piece_start_{};
 };
+
+namespace detail {
+
+template <class Scalar>
+[[nodiscard]] inline bool all_finite(const Waypoint<Scalar>& w) noexcept {
+  return std::isfinite(w.t) && std::isfinite(w.tb) && w.x.allFinite() && w.q.coeffs().allFinite();
+}
+
+template <class Scalar>
+[[nodiscard]] inline Sample<Scalar> rest_sample(const Eigen::Matrix<Scalar, 3, 1>& x,
+                                                const Eigen::Quaternion<Scalar>& q, Region region,
+                                                std::int32_t index) noexcept {
+  const Eigen::Matrix<Scalar, 3, 1> zero = Eigen::Matrix<Scalar, 3, 1>::Zero();
+  return Sample<Scalar>{x, q, zero, zero, zero, zero, region, index};
+}
+
+}  // namespace detail
+
+template <int Capacity, class Scalar>
+Status Trajectory<Capacity, Scalar>::generate(std::span<const Waypoint<Scalar>> input) noexcept {
+  clear();
+  if (input.size() < 2) return Status(Error::TooFewWaypoints, -1);
+  if (input.size() > static_cast<std::size_t>(Capacity)) return Status(Error::CapacityExceeded, Capacity);
+  const int n = static_cast<int>(input.size());
+  const Scalar half = Scalar(0.5);
+  // Blend windows: [t0, t0 + tb0] first, [tn - tbn, tn] last, [t - tb/2, t + tb/2] otherwise.
+  const auto blend_begin = [&](int i) {
+    const Waypoint<Scalar>& w = input[index(i)];
+    if (i == 0) return w.t;
+    return i == n - 1 ? w.t - w.tb : w.t - half * w.tb;
+  };
+  const auto blend_end = [&](int i) {
+    const Waypoint<Scalar>& w = input[index(i)];
+    if (i == n - 1) return w.t;
+    return i == 0 ? w.t + w.tb : w.t + half * w.tb;
+  };
+  for (int i = 0; i < n; ++i) {
+    const Waypoint<Scalar>& w = input[index(i)];
+    if (!detail::all_finite(w)) return Status(Error::NonFinite, i);
+    const Scalar norm = w.q.norm();
+    if (!(std::abs(norm - Scalar(1)) <= kUnitNormTolerance)) return Status(Error::NotUnitQuaternion, i);
+    if (!(w.tb > Scalar(0))) return Status(Error::NonPositiveBlend, i);
+    if (i > 0 && !(w.t > input[index(i - 1)].t)) return Status(Error::NonIncreasingTime, i);
+    if (i > 0 && !(blend_end(i - 1) <= blend_begin(i))) return Status(Error::BlendOverlap, i);
+  }
+
+  for (int i = 0; i < n; ++i) {
+    Waypoint<Scalar> w = input[index(i)];
+    w.q.coeffs() /= w.q.norm();
+    if (i > 0 && w.q.coeffs().dot(waypoints_[index(i - 1)].q.coeffs()) < Scalar(0)) w.q.coeffs() = -w.q.coeffs();
+    waypoints_[index(i)] = w;
+  }
+
+  // Knots: user waypoint 0, virtual copy of it, user waypoints 1..n-2, virtual copy of n-1,
+  // user waypoint n-1. Knot j (1 <= j <= n) carries the blend of user waypoint j-1.
+  const int knots = n + 2;
+  for (int j = 0; j < knots; ++j) {
+    const int user = std::clamp(j - 1, 0, n - 1);
+    const Waypoint<Scalar>& w = waypoints_[index(user)];
+    knot_q_[index(j)] = w.q;
+    knot_x_[index(j)] = w.x;
+    knot_time_[index(j)] = w.t;
+  }
+  knot_time_[1] = waypoints_[0].t + half * waypoints_[0].tb;
+  knot_time_[index(n)] = waypoints_[index(n - 1)].t - half * waypoints_[index(n - 1)].tb;
+
+  for (int j = 0; j + 1 < knots; ++j) {
+    Segment& s = segments_[index(j)];
+    const Quaternion& qa = knot_q_[index(j)];
+    const Quaternion& qb = knot_q_[index(j + 1)];
+    const Scalar dt = knot_time_[index(j + 1)] - knot_time_[index(j)];
+    const Scalar inv_dt = Scalar(1) / dt;
+    const Vector3 rel = vec_multiply_conjugate(qb, qa);
+    const Scalar rel_norm = rel.norm();
+    s.theta = quat_angle(qa, qb);
+    s.theta_sq = s.theta * s.theta;
+    s.axis = rel_norm > Scalar(0) ? Vector3(rel / rel_norm) : Vector3::Zero();
+    if (s.theta == Scalar(0)) s.axis.setZero();
+    s.half_rotation = s.theta * s.axis;
+    s.theta_rate = s.theta * inv_dt;
+    s.omega = Scalar(2) * inv_dt * s.half_rotation;
+    s.velocity = inv_dt * (knot_x_[index(j + 1)] - knot_x_[index(j)]);
+    const bool finite = std::isfinite(inv_dt) && std::isfinite(s.theta_rate) && s.omega.allFinite() &&
+                        s.velocity.allFinite() && s.axis.allFinite();
+    if (!finite) {
+      clear();
+      return Status(Error::NonFinite, std::clamp(j, 0, n - 1));
+    }
+  }
+
+  for (int j = 1; j <= n; ++j) {
+    Blend& b = blends_[index(j - 1)];
+    const Waypoint<Scalar>& w = waypoints_[index(j - 1)];
+    const Segment& in = segments_[index(j - 1)];
+    const Segment& out = segments_[index(j)];
+    const Scalar t_in = knot_time_[index(j)] - knot_time_[index(j - 1)];
+    const Scalar t_out = knot_time_[index(j + 1)] - knot_time_[index(j)];
+    b.tb = w.tb;
+    b.half_tb = half * w.tb;
+    b.start = blend_begin(j - 1);
+    b.c_in = Scalar(1) / (Scalar(2) * w.tb * t_in);
+    b.c_out = Scalar(1) / (Scalar(2) * w.tb * t_out);
+    b.u_accel = Scalar(4) / (w.tb * w.tb);
+    b.accel = (out.velocity - in.velocity) / w.tb;
+    b.x_start = knot_x_[index(j)] - b.half_tb * in.velocity;
+    const bool finite = std::isfinite(b.c_in) && std::isfinite(b.c_out) && std::isfinite(b.u_accel) &&
+                        b.accel.allFinite() && b.x_start.allFinite();
+    if (!finite) {
+      clear();
+      return Status(Error::NonFinite, j - 1);
+    }
+    piece_start_[index(2 * (j - 1))] = b.start;
+    if (j < n) piece_start_[index(2 * j - 1)] = blend_end(j - 1);
+  }
+  count_ = n;
+  return Status();
+}
+
+template <int Capacity, class Scalar>
+int Trajectory<Capacity, Scalar>::find_piece(Scalar t) const noexcept {
+  const int pieces = piece_count();
+  const Scalar* begin = piece_start_.data();
+  const Scalar* found = std::upper_bound(begin, begin + pieces, t);
+  return std::clamp(static_cast<int>(found - begin) - 1, 0, pieces - 1);
+}
+
+template <int Capacity, class Scalar>
+Sample<Scalar> Trajectory<Capacity, Scalar>::hold(std::size_t i) const noexcept {
+  return detail::rest_sample(waypoints_[i].x, waypoints_[i].q, Region::Hold, static_cast<std::int32_t>(i));
+}
+
+template <int Capacity, class Scalar>
+Sample<Scalar> Trajectory<Capacity, Scalar>::sample(Scalar t) const noexcept {
+  if (count_ < 2) return detail::rest_sample(Vector3::Zero().eval(), Quaternion::Identity(), Region::Hold, -1);
+  if (!(t >= start_time())) return hold(0);
+  if (t > end_time()) return hold(last());
+  return evaluate_piece<Eval::Acceleration>(t, find_piece(t));
+}
+
+template <int Capacity, class Scalar>
+Sample<Scalar> Trajectory<Capacity, Scalar>::sample(Scalar t, TrajectoryCursor& cursor) const noexcept {
+  return evaluate<Eval::Acceleration>(t, cursor);
+}
+
+template <int Capacity, class Scalar>
+template <Eval kLevel>
+Sample<Scalar> Trajectory<Capacity, Scalar>::evaluate(Scalar t, TrajectoryCursor& cursor) const noexcept {
+  if (count_ < 2) return detail::rest_sample(Vector3::Zero().eval(), Quaternion::Identity(), Region::Hold, -1);
+  const int pieces = piece_count();
+  if (!(t >= start_time())) {
+    cursor.piece = 0;
+    return hold(0);
+  }
+  if (t > end_time()) {
+    cursor.piece = pieces - 1;
+    return hold(last());
+  }
+  int p = cursor.piece;
+  if (p < 0 || p >= pieces || t < piece_start_[index(p)]) {
+    p = find_piece(t);
+  } else {
+    for (int steps = 0; p + 1 < pieces && t >= piece_start_[index(p + 1)]; ++steps) {
+      if (steps == 2) {
+        p = find_piece(t);
+        break;
+      }
+      ++p;
+    }
+  }
+  cursor.piece = p;
+  return evaluate_piece<kLevel>(t, p);
+}
+
+template <int Capacity, class Scalar>
+template <Eval kLevel>
+Sample<Scalar> Trajectory<Capacity, Scalar>::evaluate_piece(Scalar t, int piece) const noexcept {
+  Sample<Scalar> s = detail::rest_sample(Vector3::Zero().eval(), Quaternion::Identity(), Region::Blend, 0);
+  if (piece % 2 == 0) {
+    s.index = piece / 2;
+    evaluate_blend<kLevel>(t, piece / 2 + 1, s);
+  } else {
+    s.region = Region::Linear;
+    s.index = (piece - 1) / 2;
+    evaluate_linear<kLevel>(t, (piece + 1) / 2, s);
+  }
+  return s;
+}
+
+template <int Capacity, class Scalar>
+template <Eval kLevel>
+void Trajectory<Capacity, Scalar>::evaluate_linear(Scalar t, int segment, Sample<Scalar>& s) const noexcept {
+  const Segment& g = segments_[index(segment)];
+  const Scalar tau = t - knot_time_[index(segment)];
+  const Scalar phi = tau * g.theta_rate;
+  Quaternion e;
+  e.w() = std::cos(phi);
+  e.vec() = std::sin(phi) * g.axis;
+  s.q = e * knot_q_[index(segment)];
+  s.x = knot_x_[index(segment)] + tau * g.velocity;
+  if constexpr (kLevel != Eval::Pose) {
+    s.v = g.velocity;
+    s.omega = g.omega;
+  }
+}
+
+template <int Capacity, class Scalar>
+template <Eval kLevel>
+void Trajectory<Capacity, Scalar>::evaluate_blend(Scalar t, int knot, Sample<Scalar>& s) const noexcept {
+  using Vector4 = Eigen::Matrix<Scalar, 4, 1>;
+  constexpr int kOrder = kLevel == Eval::Pose ? 0 : (kLevel == Eval::Velocity ? 1 : 2);
+  const Blend& b = blends_[index(knot - 1)];
+  const Segment& in = segments_[index(knot - 1)];
+  const Segment& out = segments_[index(knot)];
+  const Quaternion& qj = knot_q_[index(knot)];
+  const Scalar dt = t - b.start;
+  const Scalar r = b.tb - dt;
+
+  // q_ij = slerp(q_i, q_j; u_ij) = exp(-(1 - u_ij) w_ij) q_j and q_jk = exp(u_jk w_jk) q_j
+  // (eqs. 14, 17-19), with 1 - u_ij = c_in r^2 and u_jk = c_out dt^2.
+  const Scalar beta = b.c_in * r * r;
+  const Scalar gamma = b.c_out * dt * dt;
+  const Scalar phi1 = beta * in.theta;
+  const Scalar phi2 = gamma * out.theta;
+  Quaternion e1;
+  e1.w() = std::cos(phi1);
+  e1.vec() = -std::sin(phi1) * in.axis;
+  Quaternion e2;
+  e2.w() = std::cos(phi2);
+  e2.vec() = std::sin(phi2) * out.axis;
+  const Quaternion q1 = e1 * qj;
+  const Quaternion q2 = e2 * qj;
+
+  // u_j with constant |u_j''| = 4 / tb^2, switching sign at the blend middle (eqs. 29-30).
+  Scalar u;
+  Scalar u_d;
+  Scalar u_dd;
+  if (dt <= b.half_tb) {
+    u = Scalar(0.5) * b.u_accel * dt * dt;
+    u_d = b.u_accel * dt;
+    u_dd = b.u_accel;
+  } else {
+    u = Scalar(1) - Scalar(0.5) * b.u_accel * r * r;
+    u_d = b.u_accel * r;
+    u_dd = -b.u_accel;
+  }
+
+  const Vector4 d = q1.coeffs() - q2.coeffs();
+  const Scalar lambda = Scalar(0.5) * d.squaredNorm();
+  const SlerpWeights<Scalar> w = slerp_weights<kOrder>(u, lambda);
+  s.q = Quaternion(w.a.f * q1.coeffs() + w.b.f * q2.coeffs());
+  const Vector3& v_in = in.velocity;
+  s.x = b.x_start + dt * (v_in + Scalar(0.5) * dt * b.accel);
+  if constexpr (kLevel == Eval::Pose) return;
+
+  const Scalar beta_d = Scalar(-2) * b.c_in * r;
+  const Scalar gamma_d = Scalar(2) * b.c_out * dt;
+  const Quaternion w1q1 = pure_multiply(in.half_rotation, q1);
+  const Quaternion w2q2 = pure_multiply(out.half_rotation, q2);
+  const Vector4 q1_d = -beta_d * w1q1.coeffs();
+  const Vector4 q2_d = gamma_d * w2q2.coeffs();
+  const Vector4 d_d = q1_d - q2_d;
+  const Scalar lambda_d = d.dot(d_d);
+  const Scalar a_d = w.a.f_u * u_d + w.a.f_l * lambda_d;
+  const Scalar b_d = w.b.f_u * u_d + w.b.f_l * lambda_d;
+  const Quaternion q_d(w.a.f * q1_d + w.b.f * q2_d + a_d * q1.coeffs() + b_d * q2.coeffs());
+  s.omega = angular_velocity(s.q, q_d);
+  s.v = v_in + dt * b.accel;
+  if constexpr (kLevel == Eval::Velocity) return;
+
+  const Scalar beta_dd = Scalar(2) * b.c_in;
+  const Scalar gamma_dd = Scalar(2) * b.c_out;
+  const Vector4 q1_dd = -beta_dd * w1q1.coeffs() - (beta_d * beta_d * in.theta_sq) * q1.coeffs();
+  const Vector4 q2_dd = gamma_dd * w2q2.coeffs() - (gamma_d * gamma_d * out.theta_sq) * q2.coeffs();
+  const Scalar lambda_dd = d_d.squaredNorm() + d.dot(q1_dd - q2_dd);
+  const Scalar a_dd = w.a.f_uu * u_d * u_d + Scalar(2) * w.a.f_ul * u_d * lambda_d + w.a.f_ll * lambda_d * lambda_d +
+                      w.a.f_u * u_dd + w.a.f_l * lambda_dd;
+  const Scalar b_dd = w.b.f_uu * u_d * u_d + Scalar(2) * w.b.f_ul * u_d * lambda_d + w.b.f_ll * lambda_d * lambda_d +
+                      w.b.f_u * u_dd + w.b.f_l * lambda_dd;
+  const Quaternion q_dd(w.a.f * q1_dd + w.b.f * q2_dd + Scalar(2) * (a_d * q1_d + b_d * q2_d) + a_dd * q1.coeffs() +
+                        b_dd * q2.coeffs());
+  s.alpha = angular_acceleration(s.q, q_dd);
+  s.a = b.accel;
+}
+
+extern template class Trajectory<kDefaultTrajectoryCapacity, double>;
+extern template class Trajectory<kDefaultTrajectoryCapacity, float>;
+extern template Sample<double> Trajectory<kDefaultTrajectoryCapacity, double>::evaluate<Eval::Pose>(
+    double, TrajectoryCursor&) const noexcept;
+extern template Sample<double> Trajectory<kDefaultTrajectoryCapacity, double>::evaluate<Eval::Velocity>(
+    double, TrajectoryCursor&) const noexcept;
+extern template Sample<double> Trajectory<kDefaultTrajectoryCapacity, double>::evaluate<Eval::Acceleration>(
+    double, TrajectoryCursor&) const noexcept;
+extern template Sample<float> Trajectory<kDefaultTrajectoryCapacity, float>::evaluate<Eval::Pose>(
+    float, TrajectoryCursor&) const noexcept;
+extern template Sample<float> Trajectory<kDefaultTrajectoryCapacity, float>::evaluate<Eval::Velocity>(
+    float, TrajectoryCursor&) const noexcept;
+extern template Sample<float> Trajectory<kDefaultTrajectoryCapacity, float>::evaluate<Eval::Acceleration>(
+    float, TrajectoryCursor&) const noexcept;
 
 }  // namespace spb
