@@ -1,7 +1,14 @@
 # Test suite. Tests mirror the source folders; fakes live in fakes/, shared helpers in support/.
 # One executable per test file; ctest runs each with a label naming its area (core, hal, port,
 # apps, hil, cross, fuzz).
-find_package(GTest REQUIRED)
+if(CMAKE_CROSSCOMPILING)
+  # Debian's libgtest is built for the host only: build GoogleTest with the cross compiler.
+  set(BUILD_GMOCK OFF CACHE BOOL "" FORCE)
+  set(INSTALL_GTEST OFF CACHE BOOL "" FORCE)
+  add_subdirectory(/usr/src/googletest ${PROJECT_BINARY_DIR}/googletest EXCLUDE_FROM_ALL SYSTEM)
+else()
+  find_package(GTest REQUIRED)
+endif()
 
 add_library(spb_test_support STATIC support/alloc_counter.cpp support/run_command.cpp)
 target_compile_definitions(spb_test_support PRIVATE SPB_BINARY_DIR="${PROJECT_BINARY_DIR}")
@@ -24,6 +31,10 @@ function(spb_add_test)
 endfunction()
 
 foreach(area core hal port apps hil cross fuzz install)
+  if(CMAKE_CROSSCOMPILING AND area MATCHES "^(hil|cross|fuzz|install)$")
+    message(STATUS "spb: tests/${area} are host-only; skipped when cross-compiling")
+    continue()
+  endif()
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()
