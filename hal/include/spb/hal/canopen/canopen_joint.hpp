@@ -1,0 +1,199 @@
+#pragma once
+// Master-side driver of one CiA 402 joint on CANopen: NMT boot-up detection, the SDO
+// configuration sequence (heartbeats, sync timeout, PDO mappings with read-back, mode
+// selection confirmed by 0x6061), the controlword walk to Operation Enabled with the PRL+
+// fault-reset quirk, cyclic RPDO/TPDO exchange, and every fault the master can detect.
+// Time is passed in; no clock, no heap, no exceptions.
+
+#include <array>
+#include <chrono>
+#include <cstdint>
+
+#include "spb/hal/can_bus.hpp"
+#include "spb/hal/canopen/cia402.hpp"
+#include "spb/hal/canopen/emcy.hpp"
+#include "spb/hal/canopen/heartbeat.hpp"
+#include "spb/hal/canopen/sdo_client.hpp"
+
+namespace spb::hal::canopen {
+
+/// Why the master put a joint into Fault.
+enum class JointFault : std::uint8_t {
+  None,
+  Emcy,              ///< the node sent an EMCY with a non-zero code
+  FaultBit,          ///< the statusword reports Fault while enabled
+  StateLost,         ///< the drive left Operation Enabled without a fault
+  HeartbeatTimeout,  ///< the node's heartbeat stopped
+  PdoTimeout,        ///< too many consecutive exchange cycles without both TPDOs
+  PdoLength,         ///< a TPDO with the wrong length
+  UnexpectedBoot,    ///< a boot-up message outside initialisation (node reset)
+  BootTimeout,       ///< no boot-up message after NMT reset communication
+  SdoTimeout,        ///< a configuration SDO was not answered
+  SdoAbort,          ///< a configuration SDO was aborted (fault code = abort code)
+  ConfigMismatch,    ///< read-back or 0x1000/0x6061 check returned an unexpected value
+  EnableTimeout,     ///< Operation Enabled not reached in time
+  BusOff,            ///< the bus went bus-off
+  SendFailed,        ///< a frame to this node could not be queued
+};
+
+/// Short name of a fault cause (never null).
+const char* to_string(JointFault f) noexcept;
+
+/// Where a joint is in its life cycle.
+enum class JointPhase : std::uint8_t {
+  Idle,         ///< not initialised; sends nothing
+  Booting,      ///< NMT reset communication sent, waiting for the boot-up message
+  Configuring,  ///< SDO configuration sequence running (node pre-operational)
+  Starting,     ///< NMT started, walking the controlword toward Operation Enabled
+  Enabled,      ///< Operation Enabled; setpoints are sent
+  Disabled,     ///< operational, controlword Shutdown (no torque)
+  QuickStop,    ///< operational, controlword Quick Stop (the group's safe state)
+  Fault,        ///< fault latched; controlword Quick Stop; needs re-initialisation
+};
+
+/// Settings of one joint. Times are CANopen object values, so whole milliseconds.
+struct JointConfig {
+  std::uint8_t node_id = 3;
+  std::uint8_t master_node_id = 1;  ///< heartbeat id the node consumes (0x1016:1)
+  OperationMode mode = OperationMode::Velocity;
+  std::chrono::milliseconds boot_timeout{500};
+  std::chrono::milliseconds sdo_timeout{50};
+  std::chrono::milliseconds node_heartbeat{20};            ///< node producer (0x1017); 0 = off
+  std::chrono::milliseconds node_heartbeat_timeout{60};    ///< master consumer of the node
+  std::chrono::milliseconds master_heartbeat_timeout{60};  ///< node consumer of the master (0x1016:1); 0 = off
+  std::uint8_t sync_timeout_factor = 5;   ///< 0x200E: node quick-stops after this many missed SYNCs
+  std::uint8_t stale_limit = 3;           ///< consecutive cycles without TPDOs before Fault (>= 1)
+  std::uint16_t enable_timeout_cycles = 100;  ///< exchange cycles allowed from NMT start to enabled
+};
+
+/// One SDO step of the configuration sequence: write a value, or read and compare.
+struct SdoStep {
+  enum class Kind : std::uint8_t { Write, Expect };
+  Kind kind = Kind::Write;
+  std::uint16_t index = 0;
+  std::uint8_t sub = 0;
+  std::uint8_t size = 0;    ///< bytes written (Write)
+  std::uint32_t value = 0;  ///< written, or expected after masking
+  std::uint32_t mask = 0xFFFF'FFFFU;
+};
+
+/// The configuration sequence for a node: identity check, heartbeats, sync timeout, the
+/// CiA 301 PDO mapping sequence (disable, count 0, entries, count, transmission type, enable)
+/// with read-back for RPDO1, TPDO1 and TPDO3, mode selection confirmed by 0x6061, and a final
+/// Shutdown controlword. Returns the number of steps written to `steps`.
+inline constexpr std::size_t kMaxConfigSteps = 64;
+std::size_t build_config_sequence(const JointConfig& config, std::array<SdoStep, kMaxConfigSteps>& steps) noexcept;
+
+/// Master side of one joint. Real-time safe: every call is bounded and allocation-free.
+class CanopenJoint {
+ public:
+  CanopenJoint() = default;
+  CanopenJoint(const CanopenJoint&) = delete;
+  CanopenJoint& operator=(const CanopenJoint&) = delete;
+
+  /// Binds to `bus` with `config`. Errors: InvalidArgument (node ids, timeouts, stale limit).
+  Status bind(CanBus& bus, const JointConfig& config) noexcept;
+
+  /// Starts (re)initialisation at `now`: NMT reset communication, then boot-up, configuration,
+  /// NMT start and the walk to Operation Enabled. Errors: the bus's send errors (the joint is
+  /// then in Fault with SendFailed or BusOff).
+  Status initialise(Nanoseconds now) noexcept;
+  /// From Disabled: walk to Operation Enabled again without re-initialising.
+  void enable() noexcept;
+  /// Shutdown (no torque) when operational; abandons an initialisation. Fault stays latched.
+  void disable() noexcept;
+  /// Quick Stop (the group's safe state) when operational; abandons an initialisation.
+  void quick_stop() noexcept;
+  /// Latches a fault with `cause` and `code` (kept if one is already latched).
+  void fault(JointFault cause, std::uint32_t code) noexcept;
+
+  /// Offers a received frame; true when it belonged to this node. Real-time safe.
+  bool handle(const CanFrame& frame, Nanoseconds now) noexcept;
+  /// Boot and heartbeat timeouts, SDO timeouts and configuration progress. Real-time safe.
+  void update(Nanoseconds now) noexcept;
+  /// One exchange cycle, called just before the SYNC: checks that both TPDOs of the previous
+  /// cycle arrived, steps the controlword and sends the RPDO. `period_s` is the exchange
+  /// period (s). Errors: the bus's send errors.
+  Status exchange(double period_s) noexcept;
+  /// Tells the joint the SYNC went out (its TPDOs are now expected).
+  void sync_sent() noexcept { awaiting_tpdo_ = nmt_started_; }
+
+  /// Velocity setpoint: the vl target (milli-degrees/s, already clamped) and, for
+  /// interpolated position, the unclamped velocity (milli-degrees/s) integrated each cycle.
+  void set_velocity(std::int16_t vl_target, double mdeg_per_s) noexcept {
+    vl_target_ = vl_target;
+    ip_velocity_ = mdeg_per_s;
+  }
+  /// Sets or clears the controlword halt bit (8) while enabled.
+  void set_halt(bool halt) noexcept { halt_ = halt; }
+
+  [[nodiscard]] JointPhase phase() const noexcept { return phase_; }
+  [[nodiscard]] JointFault fault_cause() const noexcept { return fault_cause_; }
+  /// EMCY code, SDO abort code or a CiA 301 code (emcy_code::*) describing the fault.
+  [[nodiscard]] std::uint32_t fault_code() const noexcept { return fault_code_; }
+  [[nodiscard]] std::uint8_t node_id() const noexcept { return config_.node_id; }
+  /// Actual position 0x6064 (milli-degrees) from the last TPDO3.
+  [[nodiscard]] std::int32_t position_mdeg() const noexcept { return position_; }
+  /// Actual velocity 0x606C (milli-degrees/s) from the last TPDO3.
+  [[nodiscard]] std::int32_t velocity_mdeg_s() const noexcept { return velocity_; }
+  /// Last statusword and mode display from TPDO1.
+  [[nodiscard]] std::uint16_t statusword() const noexcept { return statusword_; }
+  [[nodiscard]] std::int8_t mode_display() const noexcept { return mode_display_; }
+  /// Last controlword sent.
+  [[nodiscard]] std::uint16_t controlword() const noexcept { return last_cw_; }
+  /// Last interpolated-position target sent (milli-degrees).
+  [[nodiscard]] std::int32_t ip_target() const noexcept { return ip_target_; }
+  /// True when both TPDOs arrived in the last exchange cycle.
+  [[nodiscard]] bool fresh() const noexcept { return fresh_; }
+  /// When the last TPDO3 (position) arrived.
+  [[nodiscard]] Nanoseconds stamp() const noexcept { return stamp_; }
+  /// Last EMCY received from the node (code 0 when none).
+  [[nodiscard]] const EmcyMessage& last_emcy() const noexcept { return last_emcy_; }
+  /// Cycles in a row without both TPDOs.
+  [[nodiscard]] std::uint32_t missed_cycles() const noexcept { return misses_; }
+  /// Index of the configuration step running (or the number done).
+  [[nodiscard]] std::size_t config_step() const noexcept { return step_; }
+
+ private:
+  void leave_operation(JointPhase target) noexcept;
+  void start_step(Nanoseconds now) noexcept;
+  void advance_config(Nanoseconds now) noexcept;
+  void finish_config(Nanoseconds now) noexcept;
+  void on_tpdo1(const CanFrame& f) noexcept;
+  void on_tpdo3(const CanFrame& f, Nanoseconds now) noexcept;
+  Status send(const CanFrame& f) noexcept;
+
+  CanBus* bus_ = nullptr;
+  JointConfig config_{};
+  SdoClient sdo_{};
+  HeartbeatConsumer heartbeat_{};
+  std::array<SdoStep, kMaxConfigSteps> steps_{};
+  std::size_t step_count_ = 0;
+  std::size_t step_ = 0;
+  std::uint8_t step_retries_ = 0;
+  JointPhase phase_ = JointPhase::Idle;
+  JointFault fault_cause_ = JointFault::None;
+  std::uint32_t fault_code_ = 0;
+  Nanoseconds boot_deadline_{0};
+  bool nmt_started_ = false;
+  bool awaiting_tpdo_ = false;
+  bool fresh_ = false;
+  bool have_statusword_ = false;
+  bool halt_ = false;
+  std::uint8_t received_ = 0;
+  std::uint32_t misses_ = 0;
+  std::uint32_t starting_cycles_ = 0;
+  std::uint16_t statusword_ = 0;
+  std::int8_t mode_display_ = 0;
+  std::uint16_t last_cw_ = 0;
+  std::int32_t position_ = 0;
+  std::int32_t velocity_ = 0;
+  Nanoseconds stamp_{0};
+  std::int16_t vl_target_ = 0;
+  double ip_velocity_ = 0.0;
+  double ip_position_ = 0.0;
+  std::int32_t ip_target_ = 0;
+  EmcyMessage last_emcy_{};
+};
+
+}  // namespace spb::hal::canopen

@@ -1,0 +1,84 @@
+#pragma once
+// CiA 402 drive profile: the power state machine (statusword decode, controlword commands and
+// the drive-side transitions), modes of operation, and what the master sends to walk a drive
+// to Operation Enabled. Pure functions, real-time safe.
+
+#include <cstdint>
+
+namespace spb::hal::canopen {
+
+/// States of the CiA 402 power state machine.
+enum class Cia402State : std::uint8_t {
+  NotReadyToSwitchOn,
+  SwitchOnDisabled,
+  ReadyToSwitchOn,
+  SwitchedOn,
+  OperationEnabled,
+  QuickStopActive,
+  FaultReactionActive,
+  Fault,
+};
+
+/// Short name of a state (never null).
+const char* to_string(Cia402State s) noexcept;
+
+/// Statusword (0x6041) bits.
+namespace statusword {
+inline constexpr std::uint16_t kReadyToSwitchOn = 1U << 0;
+inline constexpr std::uint16_t kSwitchedOn = 1U << 1;
+inline constexpr std::uint16_t kOperationEnabled = 1U << 2;
+inline constexpr std::uint16_t kFault = 1U << 3;
+inline constexpr std::uint16_t kVoltageEnabled = 1U << 4;
+inline constexpr std::uint16_t kQuickStop = 1U << 5;  ///< 0 = quick stop active
+inline constexpr std::uint16_t kSwitchOnDisabled = 1U << 6;
+inline constexpr std::uint16_t kWarning = 1U << 7;
+inline constexpr std::uint16_t kRemote = 1U << 9;
+inline constexpr std::uint16_t kTargetReached = 1U << 10;
+inline constexpr std::uint16_t kInternalLimit = 1U << 11;
+}  // namespace statusword
+
+/// Controlword (0x6040) commands and bits.
+namespace controlword {
+inline constexpr std::uint16_t kDisableVoltage = 0x0000;
+inline constexpr std::uint16_t kQuickStop = 0x0002;
+inline constexpr std::uint16_t kShutdown = 0x0006;
+inline constexpr std::uint16_t kSwitchOn = 0x0007;
+inline constexpr std::uint16_t kDisableOperation = 0x0007;
+inline constexpr std::uint16_t kEnableOperation = 0x000F;
+inline constexpr std::uint16_t kFaultReset = 0x0080;  ///< acts on the rising edge of bit 7
+inline constexpr std::uint16_t kHalt = 1U << 8;
+}  // namespace controlword
+
+/// Decodes the power state from a statusword (CiA 402 table of state bit patterns).
+Cia402State decode_statusword(std::uint16_t sw) noexcept;
+/// Statusword bits 0-6 a drive reports in state `s` (voltage-enabled set where power is on).
+std::uint16_t encode_statusword(Cia402State s) noexcept;
+
+/// Drive side: the state after receiving controlword `cw` in state `s`, given the previous
+/// controlword `previous` (fault reset needs a rising edge of bit 7). Quick stop from
+/// Operation Enabled goes to QuickStopActive; the drive leaves it on its own once stopped.
+Cia402State apply_controlword(Cia402State s, std::uint16_t cw, std::uint16_t previous) noexcept;
+
+/// Master side: the controlword that moves a drive in state `s` one step toward Operation
+/// Enabled. In Fault it alternates 0x0000 and 0x0080 on successive calls (via `previous`) so
+/// that every other call produces a rising edge of bit 7.
+std::uint16_t controlword_toward_enabled(Cia402State s, std::uint16_t previous) noexcept;
+
+/// Modes of operation (0x6060 / 0x6061) the PRL+ supports (0x6502 = 0x43).
+enum class OperationMode : std::int8_t {
+  ProfilePosition = 1,
+  Velocity = 2,               ///< "vl": target 0x6042 INT16
+  InterpolatedPosition = 7,   ///< "ip": target 0x60C1 sub 1 INT32
+};
+
+/// Supported-drive-modes bit (0x6502) of a mode.
+constexpr std::uint32_t supported_mode_bit(OperationMode m) noexcept {
+  switch (m) {
+    case OperationMode::ProfilePosition: return 1U << 0;
+    case OperationMode::Velocity: return 1U << 1;
+    case OperationMode::InterpolatedPosition: return 1U << 6;
+  }
+  return 0;
+}
+
+}  // namespace spb::hal::canopen

@@ -1,0 +1,44 @@
+#pragma once
+// CiA 301 emergency (EMCY) messages: decoding of the frame a node sends on 0x80 + id, and the
+// meaning of its error code (CiA 301 table 21 plus the CiA 402 drive-specific codes).
+
+#include <cstdint>
+#include <optional>
+
+#include "spb/hal/can_bus.hpp"
+
+namespace spb::hal::canopen {
+
+/// A decoded EMCY message. error_code 0x0000 means "error reset or no error".
+struct EmcyMessage {
+  std::uint8_t node = 0;
+  std::uint16_t error_code = 0;
+  std::uint8_t error_register = 0;  ///< object 0x1001 bits (bit 0 generic error)
+  std::uint8_t vendor[5] = {};      ///< manufacturer-specific field
+};
+
+/// Decodes an EMCY frame (COB-ID 0x81..0xFF, 8 bytes); nothing when `f` is not one. Real-time
+/// safe.
+std::optional<EmcyMessage> parse_emcy(const CanFrame& f) noexcept;
+/// EMCY frame from `node` with `error_code` and `error_register`. Real-time safe.
+CanFrame emcy_frame(std::uint8_t node, std::uint16_t error_code, std::uint8_t error_register) noexcept;
+/// Class of an EMCY error code ("current", "voltage", "temperature", "communication"...), never
+/// null. Real-time safe.
+const char* emcy_category(std::uint16_t error_code) noexcept;
+/// Meaning of a specific EMCY error code where spb knows it (for example 0x8130 "life guard
+/// or heartbeat error", 0x8611 "following error"), else its category. Never null.
+const char* describe_emcy(std::uint16_t error_code) noexcept;
+
+/// Master-side codes for faults the master itself detects (CiA 301 communication codes).
+namespace emcy_code {
+inline constexpr std::uint16_t kGeneric = 0x1000;
+inline constexpr std::uint16_t kHeartbeat = 0x8130;
+inline constexpr std::uint16_t kBusOffRecovered = 0x8140;
+inline constexpr std::uint16_t kProtocol = 0x8200;
+inline constexpr std::uint16_t kPdoLength = 0x8210;
+inline constexpr std::uint16_t kRpdoTimeout = 0x8250;
+inline constexpr std::uint16_t kSyncTimeout = 0x8700;
+inline constexpr std::uint16_t kPositionLimit = 0x8612;
+}  // namespace emcy_code
+
+}  // namespace spb::hal::canopen

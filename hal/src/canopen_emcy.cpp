@@ -1,0 +1,68 @@
+#include "spb/hal/canopen/emcy.hpp"
+
+#include "spb/hal/canopen/protocol.hpp"
+
+namespace spb::hal::canopen {
+
+std::optional<EmcyMessage> parse_emcy(const CanFrame& f) noexcept {
+  if (!is_classic_data(f) || f.len != 8 || f.id <= kEmcyBase || f.id > kEmcyBase + kMaxNodeId) return std::nullopt;
+  EmcyMessage m;
+  m.node = static_cast<std::uint8_t>(f.id - kEmcyBase);
+  m.error_code = get_u16(&f.data[0]);
+  m.error_register = f.data[2];
+  for (int i = 0; i < 5; ++i) m.vendor[i] = f.data[static_cast<std::size_t>(3 + i)];
+  return m;
+}
+
+CanFrame emcy_frame(std::uint8_t node, std::uint16_t error_code, std::uint8_t error_register) noexcept {
+  CanFrame f = make_frame(kEmcyBase + node, 8);
+  put_u16(&f.data[0], error_code);
+  f.data[2] = error_register;
+  return f;
+}
+
+const char* emcy_category(std::uint16_t error_code) noexcept {
+  if (error_code == 0) return "error reset or no error";
+  if ((error_code & 0xFF00U) == 0xFF00U) return "device specific";
+  if ((error_code & 0xFF00U) == 0xF000U) return "additional functions";
+  switch (error_code >> 12) {
+    case 0x1: return "generic error";
+    case 0x2: return "current";
+    case 0x3: return "voltage";
+    case 0x4: return "temperature";
+    case 0x5: return "device hardware";
+    case 0x6: return "device software";
+    case 0x7: return "additional modules";
+    case 0x8: return (error_code & 0xFF00U) == 0x8100U || (error_code & 0xFF00U) == 0x8200U ? "communication"
+                                                                                           : "monitoring";
+    case 0x9: return "external error";
+    default: return "unknown";
+  }
+}
+
+const char* describe_emcy(std::uint16_t error_code) noexcept {
+  switch (error_code) {
+    case 0x2310: return "continuous over-current";
+    case 0x3210: return "DC link over-voltage";
+    case 0x3220: return "DC link under-voltage";
+    case 0x4310: return "drive temperature too high";
+    case 0x5441: return "enable input (brake/emergency stop) inactive";
+    case 0x6320: return "parameter error";
+    case 0x7305: return "incremental encoder fault";
+    case 0x8110: return "CAN overrun (objects lost)";
+    case 0x8120: return "CAN in error passive mode";
+    case emcy_code::kHeartbeat: return "life guard or heartbeat error";
+    case emcy_code::kBusOffRecovered: return "recovered from bus off";
+    case 0x8150: return "CAN-ID collision";
+    case emcy_code::kPdoLength: return "PDO not processed due to length error";
+    case 0x8220: return "PDO length exceeded";
+    case 0x8240: return "unexpected SYNC data length";
+    case emcy_code::kRpdoTimeout: return "RPDO timeout";
+    case 0x8611: return "following error";
+    case emcy_code::kPositionLimit: return "position reference limit";
+    case emcy_code::kSyncTimeout: return "SYNC timeout";
+    default: return emcy_category(error_code);
+  }
+}
+
+}  // namespace spb::hal::canopen

@@ -1,0 +1,409 @@
+#include "spb/hal/canopen/canopen_joint.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "spb/hal/canopen/nmt.hpp"
+#include "spb/hal/canopen/protocol.hpp"
+
+namespace spb::hal::canopen {
+
+namespace {
+
+constexpr std::uint8_t kTpdo1Bit = 1U << 0;
+constexpr std::uint8_t kTpdo3Bit = 1U << 1;
+constexpr std::uint8_t kTpdo1Length = 3;  // 0x6041 (2) + 0x6061 (1)
+constexpr std::uint8_t kTpdo3Length = 8;  // 0x6064 (4) + 0x606C (4)
+constexpr std::uint8_t kModeRetries = 10;
+
+constexpr std::uint32_t mapping(std::uint16_t index, std::uint8_t sub, std::uint8_t bits) noexcept {
+  return (static_cast<std::uint32_t>(index) << 16) | (static_cast<std::uint32_t>(sub) << 8) | bits;
+}
+
+struct Mapping {
+  std::uint16_t communication;
+  std::uint16_t mapping_index;
+  std::uint32_t cob_id;
+  std::uint8_t count;
+  std::uint32_t entries[3];
+};
+
+class StepWriter {
+ public:
+  explicit StepWriter(std::array<SdoStep, kMaxConfigSteps>& steps) noexcept : steps_(steps) {}
+  void write(std::uint16_t index, std::uint8_t sub, std::uint8_t size, std::uint32_t value) noexcept {
+    add({SdoStep::Kind::Write, index, sub, size, value, 0xFFFF'FFFFU});
+  }
+  void expect(std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint32_t mask = 0xFFFF'FFFFU) noexcept {
+    add({SdoStep::Kind::Expect, index, sub, 0, value, mask});
+  }
+  void pdo(const Mapping& m) noexcept {
+    write(m.communication, 1, 4, kPdoInvalid | m.cob_id);
+    write(m.mapping_index, 0, 1, 0);
+    for (std::uint8_t i = 0; i < m.count; ++i) write(m.mapping_index, static_cast<std::uint8_t>(i + 1), 4, m.entries[i]);
+    write(m.mapping_index, 0, 1, m.count);
+    write(m.communication, 2, 1, 1);  // transmission type 1: every SYNC
+    write(m.communication, 1, 4, m.cob_id);
+    expect(m.mapping_index, 0, m.count, 0xFF);
+    for (std::uint8_t i = 0; i < m.count; ++i) expect(m.mapping_index, static_cast<std::uint8_t>(i + 1), m.entries[i]);
+    expect(m.communication, 1, m.cob_id);
+  }
+  [[nodiscard]] std::size_t count() const noexcept { return n_; }
+
+ private:
+  void add(const SdoStep& s) noexcept {
+    if (n_ < steps_.size()) steps_[n_++] = s;
+  }
+  std::array<SdoStep, kMaxConfigSteps>& steps_;
+  std::size_t n_ = 0;
+};
+
+}  // namespace
+
+const char* to_string(JointFault f) noexcept {
+  switch (f) {
+    case JointFault::None: return "none";
+    case JointFault::Emcy: return "EMCY received";
+    case JointFault::FaultBit: return "statusword fault bit";
+    case JointFault::StateLost: return "drive left operation enabled";
+    case JointFault::HeartbeatTimeout: return "heartbeat timeout";
+    case JointFault::PdoTimeout: return "TPDOs missing";
+    case JointFault::PdoLength: return "TPDO with wrong length";
+    case JointFault::UnexpectedBoot: return "unexpected boot-up (node reset)";
+    case JointFault::BootTimeout: return "no boot-up message";
+    case JointFault::SdoTimeout: return "SDO timeout during configuration";
+    case JointFault::SdoAbort: return "SDO abort during configuration";
+    case JointFault::ConfigMismatch: return "configuration read-back mismatch";
+    case JointFault::EnableTimeout: return "operation enabled not reached";
+    case JointFault::BusOff: return "CAN bus-off";
+    case JointFault::SendFailed: return "frame could not be sent";
+  }
+  return "unknown";
+}
+
+std::size_t build_config_sequence(const JointConfig& c, std::array<SdoStep, kMaxConfigSteps>& steps) noexcept {
+  StepWriter w(steps);
+  const std::uint8_t id = c.node_id;
+  w.expect(object::kDeviceType, 0, kCia402DeviceProfile, 0xFFFF);
+  w.expect(object::kSupportedDriveModes, 0, supported_mode_bit(c.mode), supported_mode_bit(c.mode));
+  w.write(object::kProducerHeartbeat, 0, 2, static_cast<std::uint32_t>(c.node_heartbeat.count()));
+  const std::uint32_t consumer =
+      c.master_heartbeat_timeout.count() > 0
+          ? (static_cast<std::uint32_t>(c.master_node_id) << 16) | static_cast<std::uint32_t>(c.master_heartbeat_timeout.count())
+          : 0U;
+  w.write(object::kConsumerHeartbeat, 1, 4, consumer);
+  w.write(object::kSyncTimeoutFactor, 0, 1, c.sync_timeout_factor);
+  w.pdo({object::kRpdo1Communication, object::kRpdo1Mapping, kRpdo1Base + id, 3,
+         {mapping(object::kControlword, 0, 16), mapping(object::kVlTargetVelocity, 0, 16),
+          mapping(object::kIpDataRecord, 1, 32)}});
+  w.pdo({object::kTpdo1Communication, object::kTpdo1Mapping, kTpdo1Base + id, 2,
+         {mapping(object::kStatusword, 0, 16), mapping(object::kModesOfOperationDisplay, 0, 8), 0}});
+  w.pdo({object::kTpdo3Communication, object::kTpdo3Mapping, kTpdo3Base + id, 2,
+         {mapping(object::kPositionActual, 0, 32), mapping(object::kVelocityActual, 0, 32), 0}});
+  const auto mode = static_cast<std::uint8_t>(c.mode);
+  w.write(object::kModesOfOperation, 0, 1, mode);
+  w.expect(object::kModesOfOperationDisplay, 0, mode, 0xFF);
+  w.write(object::kControlword, 0, 2, controlword::kShutdown);
+  return w.count();
+}
+
+Status CanopenJoint::bind(CanBus& bus, const JointConfig& config) noexcept {
+  if (!valid_node_id(config.node_id) || !valid_node_id(config.master_node_id) ||
+      config.node_id == config.master_node_id || config.stale_limit == 0 || config.boot_timeout.count() <= 0 ||
+      config.sdo_timeout.count() <= 0 || config.node_heartbeat.count() < 0 || config.node_heartbeat.count() > 0xFFFF ||
+      config.master_heartbeat_timeout.count() < 0 || config.master_heartbeat_timeout.count() > 0xFFFF ||
+      (config.node_heartbeat.count() > 0 && config.node_heartbeat_timeout <= config.node_heartbeat) ||
+      config.enable_timeout_cycles == 0) {
+    return Error::InvalidArgument;
+  }
+  const Status s = sdo_.bind(bus, config.node_id, config.sdo_timeout);
+  if (!s.ok()) return s;
+  bus_ = &bus;
+  config_ = config;
+  heartbeat_.set_timeout(config.node_heartbeat.count() > 0 ? Nanoseconds{config.node_heartbeat_timeout} : Nanoseconds{0});
+  step_count_ = build_config_sequence(config_, steps_);
+  phase_ = JointPhase::Idle;
+  return {};
+}
+
+Status CanopenJoint::send(const CanFrame& f) noexcept {
+  const Status s = bus_->send(f);
+  if (!s.ok()) fault(s.error() == Error::BusOff ? JointFault::BusOff : JointFault::SendFailed,
+                     s.error() == Error::BusOff ? emcy_code::kBusOffRecovered : emcy_code::kGeneric);
+  return s;
+}
+
+Status CanopenJoint::initialise(Nanoseconds now) noexcept {
+  if (bus_ == nullptr) return Error::InvalidArgument;
+  sdo_.cancel();
+  heartbeat_.disarm();
+  fault_cause_ = JointFault::None;
+  fault_code_ = 0;
+  nmt_started_ = false;
+  awaiting_tpdo_ = false;
+  fresh_ = false;
+  have_statusword_ = false;
+  received_ = 0;
+  misses_ = 0;
+  step_ = 0;
+  last_emcy_ = EmcyMessage{};
+  vl_target_ = 0;
+  ip_velocity_ = 0.0;
+  phase_ = JointPhase::Booting;
+  boot_deadline_ = now + config_.boot_timeout;
+  return send(nmt_frame(NmtCommand::ResetCommunication, config_.node_id));
+}
+
+void CanopenJoint::enable() noexcept {
+  if (phase_ == JointPhase::Disabled) {
+    vl_target_ = 0;
+    ip_velocity_ = 0.0;
+    phase_ = JointPhase::Starting;
+    starting_cycles_ = 0;
+  }
+}
+
+void CanopenJoint::disable() noexcept { leave_operation(JointPhase::Disabled); }
+
+void CanopenJoint::quick_stop() noexcept { leave_operation(JointPhase::QuickStop); }
+
+void CanopenJoint::leave_operation(JointPhase target) noexcept {
+  switch (phase_) {
+    case JointPhase::Booting:
+    case JointPhase::Configuring:
+      sdo_.cancel();
+      phase_ = JointPhase::Idle;
+      break;
+    case JointPhase::Starting:
+    case JointPhase::Enabled:
+    case JointPhase::Disabled:
+    case JointPhase::QuickStop:
+      phase_ = target;
+      break;
+    case JointPhase::Idle:
+    case JointPhase::Fault:
+      break;
+  }
+}
+
+void CanopenJoint::fault(JointFault cause, std::uint32_t code) noexcept {
+  if (phase_ == JointPhase::Fault) return;
+  if (phase_ == JointPhase::Booting || phase_ == JointPhase::Configuring) sdo_.cancel();
+  phase_ = JointPhase::Fault;
+  fault_cause_ = cause;
+  fault_code_ = code;
+}
+
+bool CanopenJoint::handle(const CanFrame& f, Nanoseconds now) noexcept {
+  if (bus_ == nullptr) return false;
+  const std::uint8_t id = config_.node_id;
+  if (f.id == kSdoTxBase + id) {
+    if (sdo_.handle(f, now) && phase_ == JointPhase::Configuring) advance_config(now);
+    return true;
+  }
+  if (!is_classic_data(f) && (f.id & 0x7FU) == id) return true;  // not CANopen: ignore
+  if (f.id == kHeartbeatBase + id) {
+    const auto hb = parse_heartbeat(f);
+    if (!hb) return true;
+    if (hb->state == NmtState::BootUp) {
+      if (phase_ == JointPhase::Booting) {
+        phase_ = JointPhase::Configuring;
+        step_ = 0;
+        start_step(now);
+      } else if (phase_ != JointPhase::Idle) {
+        fault(JointFault::UnexpectedBoot, emcy_code::kGeneric);
+      }
+      nmt_started_ = false;
+      return true;
+    }
+    heartbeat_.received(now, hb->state);
+    return true;
+  }
+  if (f.id == kEmcyBase + id) {
+    const auto emcy = parse_emcy(f);
+    if (!emcy) return true;
+    last_emcy_ = *emcy;
+    if (emcy->error_code != 0 && phase_ != JointPhase::Idle) fault(JointFault::Emcy, emcy->error_code);
+    return true;
+  }
+  if (f.id == kTpdo1Base + id) {
+    on_tpdo1(f);
+    return true;
+  }
+  if (f.id == kTpdo3Base + id) {
+    on_tpdo3(f, now);
+    return true;
+  }
+  return false;
+}
+
+void CanopenJoint::on_tpdo1(const CanFrame& f) noexcept {
+  if (!nmt_started_) return;
+  if (f.len != kTpdo1Length || !is_classic_data(f)) {
+    fault(JointFault::PdoLength, emcy_code::kPdoLength);
+    return;
+  }
+  statusword_ = get_u16(&f.data[0]);
+  mode_display_ = static_cast<std::int8_t>(f.data[2]);
+  have_statusword_ = true;
+  received_ |= kTpdo1Bit;
+}
+
+void CanopenJoint::on_tpdo3(const CanFrame& f, Nanoseconds now) noexcept {
+  if (!nmt_started_) return;
+  if (f.len != kTpdo3Length || !is_classic_data(f)) {
+    fault(JointFault::PdoLength, emcy_code::kPdoLength);
+    return;
+  }
+  position_ = static_cast<std::int32_t>(get_u32(&f.data[0]));
+  velocity_ = static_cast<std::int32_t>(get_u32(&f.data[4]));
+  stamp_ = now;
+  received_ |= kTpdo3Bit;
+}
+
+void CanopenJoint::start_step(Nanoseconds now) noexcept {
+  if (step_ >= step_count_) {
+    finish_config(now);
+    return;
+  }
+  const SdoStep& s = steps_[step_];
+  const Status st = s.kind == SdoStep::Kind::Write ? sdo_.download_value(s.index, s.sub, s.value, s.size, now)
+                                                   : sdo_.upload(s.index, s.sub, now);
+  if (!st.ok()) fault(st.error() == Error::BusOff ? JointFault::BusOff : JointFault::SendFailed, emcy_code::kGeneric);
+}
+
+void CanopenJoint::advance_config(Nanoseconds now) noexcept {
+  switch (sdo_.state()) {
+    case SdoClient::State::Idle:
+    case SdoClient::State::Busy:
+      return;
+    case SdoClient::State::Failed:
+      if (sdo_.result().error() == Error::Timeout) {
+        fault(JointFault::SdoTimeout, sdo_abort::kTimeout);
+      } else if (sdo_.result().error() == Error::Aborted) {
+        fault(JointFault::SdoAbort, sdo_.abort_code());
+      } else {
+        fault(JointFault::SendFailed, sdo_.abort_code());
+      }
+      return;
+    case SdoClient::State::Done:
+      break;
+  }
+  const SdoStep& s = steps_[step_];
+  if (s.kind == SdoStep::Kind::Expect && (sdo_.value() & s.mask) != s.value) {
+    if (s.index == object::kModesOfOperationDisplay && step_retries_ < kModeRetries) {
+      ++step_retries_;
+      start_step(now);
+      return;
+    }
+    fault(JointFault::ConfigMismatch, (static_cast<std::uint32_t>(s.index) << 8) | s.sub);
+    return;
+  }
+  step_retries_ = 0;
+  ++step_;
+  start_step(now);
+}
+
+void CanopenJoint::finish_config(Nanoseconds now) noexcept {
+  if (!send(nmt_frame(NmtCommand::Start, config_.node_id)).ok()) return;
+  nmt_started_ = true;
+  phase_ = JointPhase::Starting;
+  starting_cycles_ = 0;
+  if (config_.node_heartbeat.count() > 0) heartbeat_.arm(now);
+}
+
+void CanopenJoint::update(Nanoseconds now) noexcept {
+  switch (phase_) {
+    case JointPhase::Booting:
+      if (now > boot_deadline_) fault(JointFault::BootTimeout, emcy_code::kHeartbeat);
+      return;
+    case JointPhase::Configuring:
+      sdo_.update(now);
+      advance_config(now);
+      return;
+    case JointPhase::Starting:
+    case JointPhase::Enabled:
+    case JointPhase::Disabled:
+    case JointPhase::QuickStop:
+      if (heartbeat_.expired(now)) fault(JointFault::HeartbeatTimeout, emcy_code::kHeartbeat);
+      return;
+    case JointPhase::Idle:
+    case JointPhase::Fault:
+      return;
+  }
+}
+
+Status CanopenJoint::exchange(double period_s) noexcept {
+  if (!nmt_started_ || bus_ == nullptr) return {};
+  if (awaiting_tpdo_) {
+    if ((received_ & (kTpdo1Bit | kTpdo3Bit)) == (kTpdo1Bit | kTpdo3Bit)) {
+      misses_ = 0;
+      fresh_ = true;
+    } else {
+      ++misses_;
+      fresh_ = false;
+      if (misses_ >= config_.stale_limit) fault(JointFault::PdoTimeout, emcy_code::kRpdoTimeout);
+    }
+  }
+  received_ = 0;
+  awaiting_tpdo_ = false;
+
+  const Cia402State state = have_statusword_ ? decode_statusword(statusword_) : Cia402State::NotReadyToSwitchOn;
+  const bool mode_ok = mode_display_ == static_cast<std::int8_t>(config_.mode);
+  std::uint16_t cw = controlword::kQuickStop;
+  switch (phase_) {
+    case JointPhase::Starting:
+      if (state == Cia402State::OperationEnabled && mode_ok && fresh_) {
+        phase_ = JointPhase::Enabled;
+        ip_position_ = position_;
+        cw = static_cast<std::uint16_t>(controlword::kEnableOperation | (halt_ ? controlword::kHalt : 0U));
+        break;
+      }
+      if (++starting_cycles_ > config_.enable_timeout_cycles) {
+        fault(JointFault::EnableTimeout, emcy_code::kGeneric);
+        break;
+      }
+      cw = controlword_toward_enabled(state, last_cw_);
+      if (cw == controlword::kEnableOperation && !mode_ok) cw = controlword::kSwitchOn;
+      break;
+    case JointPhase::Enabled:
+      if (state != Cia402State::OperationEnabled) {
+        const bool faulted = state == Cia402State::Fault || state == Cia402State::FaultReactionActive;
+        fault(faulted ? JointFault::FaultBit : JointFault::StateLost,
+              last_emcy_.error_code != 0 ? last_emcy_.error_code : emcy_code::kGeneric);
+        break;
+      }
+      cw = static_cast<std::uint16_t>(controlword::kEnableOperation | (halt_ ? controlword::kHalt : 0U));
+      break;
+    case JointPhase::Disabled:
+      cw = controlword::kShutdown;
+      break;
+    case JointPhase::Idle:
+    case JointPhase::Booting:
+    case JointPhase::Configuring:
+    case JointPhase::QuickStop:
+    case JointPhase::Fault:
+      break;
+  }
+
+  const bool moving = phase_ == JointPhase::Enabled && !halt_;
+  std::int16_t vl = 0;
+  if (moving) {
+    vl = vl_target_;
+    const double next = ip_position_ + ip_velocity_ * period_s;
+    constexpr double kMax = std::numeric_limits<std::int32_t>::max();
+    constexpr double kMin = std::numeric_limits<std::int32_t>::min();
+    if (std::isfinite(next) && next < kMax && next > kMin) ip_position_ = next;
+  } else {
+    ip_position_ = position_;
+  }
+  ip_target_ = static_cast<std::int32_t>(std::lround(ip_position_));
+  CanFrame f = make_frame(kRpdo1Base + config_.node_id, 8);
+  put_u16(&f.data[0], cw);
+  put_u16(&f.data[2], static_cast<std::uint16_t>(vl));
+  put_u32(&f.data[4], static_cast<std::uint32_t>(ip_target_));
+  last_cw_ = cw;
+  return send(f);
+}
+
+}  // namespace spb::hal::canopen

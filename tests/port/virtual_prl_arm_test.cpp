@@ -1,0 +1,456 @@
+// The CANopen master (CanopenDrives) against the virtual PRL+ arm over the in-process bus:
+// start-up, motion, and every fault scenario of issue 7 ending in the safe state within a
+// stated number of cycles, then recovering where recovery is defined.
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <memory>
+#include <random>
+
+#include "spb/hal/canopen/canopen_drives.hpp"
+#include "spb/hal/canopen/emcy.hpp"
+#include "spb/hal/canopen/protocol.hpp"
+#include "spb/hal/canopen/sdo_client.hpp"
+#include "spb/port/sim/in_process_can_bus.hpp"
+#include "spb/port/sim/virtual_prl_arm.hpp"
+
+namespace {
+
+using namespace std::chrono_literals;
+using spb::hal::DriveState;
+using spb::hal::Nanoseconds;
+namespace co = spb::hal::canopen;
+using co::JointFault;
+using co::JointPhase;
+using spb::port::sim::InProcessCanBus;
+using spb::port::sim::VirtualPrlArm;
+
+constexpr int kDofs = 7;
+constexpr auto kControlPeriod = 1ms;
+constexpr auto kExchange = 4ms;  // SYNC period: 7 nodes do not fit 1 ms (see bus load test)
+// Safe-state budget: a fault must be visible and every drive stopped within this many exchange
+// cycles of its injection (detection takes at most stale_limit = 3 cycles, the quick stop one
+// more on the drive's next SYNC, plus one cycle of PDO latency).
+constexpr int kSafeStateCycles = 6;
+// A drive that went silent cannot hear the quick stop: it stops on its own sync timeout
+// (factor 5 of 0x200E) plus the cycle in which it notices, so one more cycle.
+constexpr int kSilentSafeStateCycles = 7;
+constexpr auto kStartupBudget = 1500ms;
+
+co::CanopenConfig<kDofs> lwa4_config(co::OperationMode mode = co::OperationMode::Velocity) {
+  auto c = co::consecutive_nodes<kDofs>(3);
+  c.exchange_period = kExchange;
+  c.joint.mode = mode;
+  return c;
+}
+
+struct Rig {
+  explicit Rig(co::CanopenConfig<kDofs> config = lwa4_config())
+      : net(std::make_unique<InProcessCanBus>()),
+        arm(std::make_unique<VirtualPrlArm>(net->endpoint(1), spb::port::sim::VirtualPrlConfig{})),
+        drives(std::make_unique<co::CanopenDrives<kDofs>>(net->endpoint(0), config)) {
+    arm->power_on(now);
+  }
+
+  void step(Nanoseconds duration) {
+    const Nanoseconds end = now + duration;
+    while (now < end) {
+      now += kControlPeriod;
+      net->set_now(now);
+      last_update = drives->update(now);
+      arm->update(now);
+    }
+  }
+
+  // Steps until `pred` holds or `budget` elapses; returns the time it took (or budget + 1ms).
+  template <class Pred>
+  Nanoseconds step_until(Pred pred, Nanoseconds budget) {
+    const Nanoseconds start = now;
+    while (now - start <= budget) {
+      if (pred()) return now - start;
+      step(kControlPeriod);
+    }
+    return budget + kControlPeriod;
+  }
+
+  bool enable_and_wait() {
+    EXPECT_TRUE(drives->enable().ok());
+    step_until([&] { return drives->status().state == DriveState::Enabled; }, kStartupBudget);
+    return drives->status().state == DriveState::Enabled;
+  }
+
+  bool all_drives_stopped() const {
+    for (int i = 0; i < arm->nodes(); ++i) {
+      const auto& n = arm->node(i);
+      if (n.drive_state() == co::Cia402State::OperationEnabled && n.velocity_mdeg_s() != 0.0) return false;
+    }
+    return true;
+  }
+
+  bool safe() const { return drives->status().state == DriveState::Fault && all_drives_stopped(); }
+
+  std::unique_ptr<InProcessCanBus> net;
+  std::unique_ptr<VirtualPrlArm> arm;
+  std::unique_ptr<co::CanopenDrives<kDofs>> drives;
+  Nanoseconds now{0};
+  spb::Status last_update{};
+};
+
+Eigen::Matrix<double, kDofs, 1> moving_command() {
+  Eigen::Matrix<double, kDofs, 1> v;
+  v << 0.1, -0.2, 0.05, 0.3, -0.1, 0.2, -0.05;
+  return v;
+}
+
+TEST(VirtualPrlArm, StartsUpAndTracksCommandedVelocities) {
+  Rig rig;
+  ASSERT_TRUE(rig.drives->configuration_status().ok());
+  EXPECT_EQ(rig.drives->status().state, DriveState::Disabled);
+  ASSERT_TRUE(rig.enable_and_wait());
+  for (int i = 0; i < kDofs; ++i) {
+    EXPECT_EQ(rig.arm->node(i).nmt_state(), co::NmtState::Operational);
+    EXPECT_EQ(rig.arm->node(i).drive_state(), co::Cia402State::OperationEnabled);
+    EXPECT_EQ(rig.arm->node(i).mode(), 2);
+    EXPECT_EQ(rig.arm->node(i).producer_heartbeat_ms(), 20);
+    EXPECT_EQ(rig.arm->node(i).consumer_heartbeat(), (1U << 16) | 60U);
+    EXPECT_EQ(rig.arm->node(i).sync_timeout_factor(), 5);
+  }
+  const auto v = moving_command();
+  rig.step(8ms);
+  const auto start = rig.drives->read();
+  ASSERT_TRUE(start.valid);
+  ASSERT_TRUE(rig.drives->command_velocity(v).ok());
+  rig.step(1000ms);
+  const auto end = rig.drives->read();
+  ASSERT_TRUE(end.valid);
+  for (int i = 0; i < kDofs; ++i) {
+    // 1 s at v: one exchange of latency either side, rounding to 1 mdeg/s.
+    EXPECT_NEAR(end.position(i) - start.position(i), v(i) * 1.0, std::abs(v(i)) * 0.02 + 1e-4) << "joint " << i;
+    EXPECT_NEAR(end.velocity(i), v(i), 1e-4) << "joint " << i;
+  }
+  EXPECT_EQ(rig.drives->diagnostics().clamped_commands, 0U);
+}
+
+TEST(VirtualPrlArm, InterpolatedPositionModeTracksVelocities) {
+  Rig rig(lwa4_config(co::OperationMode::InterpolatedPosition));
+  ASSERT_TRUE(rig.enable_and_wait());
+  for (int i = 0; i < kDofs; ++i) EXPECT_EQ(rig.arm->node(i).mode(), 7);
+  const auto v = moving_command();
+  rig.step(8ms);
+  const auto start = rig.drives->read();
+  ASSERT_TRUE(rig.drives->command_velocity(v).ok());
+  rig.step(1000ms);
+  const auto end = rig.drives->read();
+  ASSERT_TRUE(end.valid);
+  for (int i = 0; i < kDofs; ++i) {
+    EXPECT_NEAR(end.position(i) - start.position(i), v(i), std::abs(v(i)) * 0.02 + 1e-4) << "joint " << i;
+  }
+}
+
+TEST(VirtualPrlArm, VelocityBeyondInt16IsClampedAndReported) {
+  Rig rig;
+  ASSERT_TRUE(rig.enable_and_wait());
+  Eigen::Matrix<double, kDofs, 1> v = Eigen::Matrix<double, kDofs, 1>::Zero();
+  v(2) = 1.0;    // 57296 mdeg/s > 32767
+  v(4) = -1.0;
+  ASSERT_TRUE(rig.drives->command_velocity(v).ok());
+  EXPECT_EQ(rig.drives->diagnostics().clamped_mask, (1U << 2) | (1U << 4));
+  EXPECT_EQ(rig.drives->diagnostics().clamped_commands, 1U);
+  rig.step(20ms);
+  EXPECT_EQ(rig.arm->node(2).velocity_mdeg_s(), 32767.0);
+  EXPECT_EQ(rig.arm->node(4).velocity_mdeg_s(), -32767.0);
+}
+
+TEST(VirtualPrlArm, HaltHoldsZeroVelocityWhileEnabled) {
+  Rig rig;
+  ASSERT_TRUE(rig.enable_and_wait());
+  ASSERT_TRUE(rig.drives->command_velocity(moving_command()).ok());
+  rig.step(20ms);
+  rig.drives->set_halt(true);
+  rig.step(20ms);
+  EXPECT_EQ(rig.drives->status().state, DriveState::Enabled);
+  for (int i = 0; i < kDofs; ++i) EXPECT_EQ(rig.arm->node(i).velocity_mdeg_s(), 0.0);
+  rig.drives->set_halt(false);
+  rig.step(20ms);
+  EXPECT_NE(rig.arm->node(0).velocity_mdeg_s(), 0.0);
+}
+
+TEST(VirtualPrlArm, PositionLimitStopsTheJoint) {
+  Rig rig;
+  rig.arm->node(0).set_position_mdeg(169'900.0);
+  ASSERT_TRUE(rig.enable_and_wait());
+  Eigen::Matrix<double, kDofs, 1> v = Eigen::Matrix<double, kDofs, 1>::Zero();
+  v(0) = 0.5;
+  ASSERT_TRUE(rig.drives->command_velocity(v).ok());
+  rig.step(200ms);
+  EXPECT_EQ(rig.arm->node(0).position_mdeg(), 170'000.0);
+  EXPECT_NE(rig.drives->joint(0).statusword() & co::statusword::kInternalLimit, 0);
+}
+
+TEST(VirtualPrlArm, DisableRemovesTorqueAndEnableResumesWithoutReinitialising) {
+  Rig rig;
+  ASSERT_TRUE(rig.enable_and_wait());
+  rig.drives->disable();
+  rig.step(20ms);
+  EXPECT_EQ(rig.drives->status().state, DriveState::Disabled);
+  for (int i = 0; i < kDofs; ++i) EXPECT_EQ(rig.arm->node(i).drive_state(), co::Cia402State::ReadyToSwitchOn);
+  const auto steps_before = rig.net->log_size();
+  ASSERT_TRUE(rig.enable_and_wait());
+  // No SDO traffic on re-enable from Disabled.
+  for (std::size_t i = steps_before; i < rig.net->log_size(); ++i) {
+    EXPECT_NE(rig.net->logged(i).id & 0x780U, co::kSdoRxBase);
+  }
+}
+
+// ---- Fault scenarios. Each: inject, expect the safe state within kSafeStateCycles exchange
+// cycles, the right cause on the right joint, then recovery where it is defined.
+
+struct Scenario {
+  const char* name;
+  int joint;
+  JointFault cause;
+  bool recovers;
+};
+
+void expect_safe_within_budget(Rig& rig, int joint, JointFault cause, int cycles = kSafeStateCycles,
+                               bool others_fault_too = false) {
+  const Nanoseconds budget = kExchange * cycles;
+  const Nanoseconds took = rig.step_until([&] { return rig.safe(); }, budget);
+  EXPECT_LE(took, budget) << "safe state not reached";
+  const auto st = rig.drives->status();
+  EXPECT_EQ(st.state, DriveState::Fault);
+  EXPECT_EQ(st.fault_joint, joint);
+  EXPECT_EQ(rig.drives->joint(joint).fault_cause(), cause) << co::to_string(rig.drives->joint(joint).fault_cause());
+  // The others are quick-stopped; commands are refused.
+  for (int i = 0; i < kDofs; ++i) {
+    if (i != joint) {
+      EXPECT_EQ(rig.drives->joint(i).phase(), others_fault_too ? JointPhase::Fault : JointPhase::QuickStop) << i;
+    }
+  }
+  EXPECT_EQ(rig.drives->command_velocity(moving_command()).error(), spb::Error::DriveFault);
+  rig.step(40ms);
+  EXPECT_TRUE(rig.all_drives_stopped());
+}
+
+void expect_recovery(Rig& rig) {
+  ASSERT_TRUE(rig.enable_and_wait()) << co::to_string(rig.drives->joint(0).fault_cause());
+  // Re-initialised: the first setpoint after recovery is zero, not the one before the fault.
+  for (int i = 0; i < kDofs; ++i) EXPECT_EQ(rig.arm->node(i).velocity_mdeg_s(), 0.0);
+  ASSERT_TRUE(rig.drives->command_velocity(moving_command()).ok());
+  rig.step(40ms);
+  EXPECT_EQ(rig.drives->status().state, DriveState::Enabled);
+  EXPECT_NE(rig.arm->node(3).velocity_mdeg_s(), 0.0);
+}
+
+Rig& moving(Rig& rig) {
+  EXPECT_TRUE(rig.enable_and_wait());
+  EXPECT_TRUE(rig.drives->command_velocity(moving_command()).ok());
+  rig.step(40ms);
+  return rig;
+}
+
+TEST(VirtualPrlArmFaults, DriveSilent) {
+  Rig rig;
+  moving(rig);
+  rig.arm->node(2).set_silent(true);
+  expect_safe_within_budget(rig, 2, JointFault::PdoTimeout, kSilentSafeStateCycles);
+  rig.arm->node(2).set_silent(false);
+  expect_recovery(rig);
+}
+
+TEST(VirtualPrlArmFaults, NodeResetMidRun) {
+  Rig rig;
+  moving(rig);
+  rig.arm->node(5).reset(rig.now);
+  expect_safe_within_budget(rig, 5, JointFault::UnexpectedBoot);
+  expect_recovery(rig);
+}
+
+TEST(VirtualPrlArmFaults, Emcy) {
+  Rig rig;
+  moving(rig);
+  rig.arm->node(1).inject_emcy(0x2310);
+  expect_safe_within_budget(rig, 1, JointFault::Emcy);
+  EXPECT_EQ(rig.drives->status().fault_code, 0x2310U);
+  EXPECT_EQ(rig.drives->joint(1).last_emcy().error_code, 0x2310);
+  expect_recovery(rig);
+  // The fault reset needed the NMT start after the fault (PRL+ quirk); none was refused.
+  EXPECT_EQ(rig.arm->node(1).refused_fault_resets(), 0);
+}
+
+TEST(VirtualPrlArmFaults, FaultBitWithoutEmcy) {
+  Rig rig;
+  moving(rig);
+  rig.arm->node(6).inject_fault_bit();
+  expect_safe_within_budget(rig, 6, JointFault::FaultBit);
+  expect_recovery(rig);
+}
+
+TEST(VirtualPrlArmFaults, MissedPdosBelowTheLimitOnlyMarkDataStale) {
+  Rig rig;
+  moving(rig);
+  rig.arm->node(4).drop_tpdos(2);  // stale_limit is 3
+  rig.step(kExchange * 1);
+  bool saw_stale = false;
+  for (int c = 0; c < 4; ++c) {
+    saw_stale = saw_stale || !rig.drives->read().valid;
+    rig.step(kExchange);
+  }
+  EXPECT_TRUE(saw_stale);
+  EXPECT_EQ(rig.drives->status().state, DriveState::Enabled);
+  EXPECT_TRUE(rig.drives->read().valid);
+}
+
+TEST(VirtualPrlArmFaults, MissedPdosAtTheLimitFault) {
+  Rig rig;
+  moving(rig);
+  rig.arm->node(4).drop_tpdos(3);
+  expect_safe_within_budget(rig, 4, JointFault::PdoTimeout);
+  expect_recovery(rig);
+}
+
+TEST(VirtualPrlArmFaults, WrongPdoLength) {
+  Rig rig;
+  moving(rig);
+  rig.arm->node(0).set_tpdo3_length(6);
+  expect_safe_within_budget(rig, 0, JointFault::PdoLength);
+  EXPECT_EQ(rig.drives->status().fault_code, co::emcy_code::kPdoLength);
+  rig.arm->node(0).set_tpdo3_length(0);
+  expect_recovery(rig);
+}
+
+TEST(VirtualPrlArmFaults, BusOffEndsInFaultAndRecoversWhenTheBusReturns) {
+  Rig rig;
+  moving(rig);
+  rig.net->set_bus_off(true);
+  rig.step(kExchange);
+  EXPECT_EQ(rig.last_update.error(), spb::Error::BusOff);
+  const auto st = rig.drives->status();
+  EXPECT_EQ(st.state, DriveState::Fault);
+  EXPECT_EQ(st.fault_joint, -1);
+  EXPECT_EQ(st.fault_code, co::emcy_code::kBusOffRecovered);
+  // The drives see no SYNC: they quick-stop on their own after the sync timeout factor (5).
+  rig.step(kExchange * 6);
+  EXPECT_TRUE(rig.all_drives_stopped());
+  for (int i = 0; i < kDofs; ++i) EXPECT_GE(rig.arm->node(i).sync_timeouts(), 1);
+  rig.net->set_bus_off(false);
+  expect_recovery(rig);
+}
+
+TEST(VirtualPrlArmFaults, MasterHeartbeatLossStopsTheDrives) {
+  Rig rig;
+  moving(rig);
+  // The master dies: no more updates, hence no heartbeat and no SYNC. The drives must stop
+  // within the consumer time (60 ms) plus one heartbeat check.
+  Nanoseconds t = rig.now;
+  for (int ms = 0; ms < 80; ++ms) {
+    t += 1ms;
+    rig.arm->update(t);
+  }
+  for (int i = 0; i < kDofs; ++i) {
+    EXPECT_TRUE(rig.arm->node(i).master_heartbeat_lost()) << i;
+    EXPECT_NE(rig.arm->node(i).drive_state(), co::Cia402State::OperationEnabled) << i;
+    EXPECT_EQ(rig.arm->node(i).velocity_mdeg_s(), 0.0) << i;
+  }
+  // When the master comes back it sees the EMCY 0x8130 and faults, then recovers.
+  rig.now = t;
+  expect_safe_within_budget(rig, 0, JointFault::Emcy, kSafeStateCycles, true);
+  EXPECT_EQ(rig.drives->status().fault_code, co::emcy_code::kHeartbeat);
+  expect_recovery(rig);
+}
+
+TEST(VirtualPrlArmFaults, HeartbeatTimeoutOfANodeWhileDisabled) {
+  Rig rig;
+  ASSERT_TRUE(rig.enable_and_wait());
+  rig.drives->disable();
+  rig.step(20ms);
+  rig.arm->node(3).set_silent(true);
+  const Nanoseconds took = rig.step_until([&] { return rig.drives->status().state == DriveState::Fault; }, 100ms);
+  EXPECT_LE(took, 80ms);  // 60 ms consumer timeout + one heartbeat period
+  // Disabled drives do not fault on missing PDOs alone only until the limit: either cause is a
+  // defined detection of the dead node.
+  const JointFault cause = rig.drives->joint(3).fault_cause();
+  EXPECT_TRUE(cause == JointFault::HeartbeatTimeout || cause == JointFault::PdoTimeout) << co::to_string(cause);
+}
+
+TEST(VirtualPrlArmFaults, SdoTimeoutAtStartup) {
+  Rig rig;
+  rig.arm->node(2).set_sdo_mute(true);
+  ASSERT_TRUE(rig.drives->enable().ok());
+  const Nanoseconds took = rig.step_until([&] { return rig.drives->status().state == DriveState::Fault; }, 500ms);
+  EXPECT_LE(took, 60ms);  // the 50 ms SDO timeout
+  EXPECT_EQ(rig.drives->status().fault_joint, 2);
+  EXPECT_EQ(rig.drives->joint(2).fault_cause(), JointFault::SdoTimeout);
+  EXPECT_EQ(rig.drives->status().fault_code, co::sdo_abort::kTimeout);
+  EXPECT_TRUE(rig.all_drives_stopped());
+  rig.arm->node(2).set_sdo_mute(false);
+  expect_recovery(rig);
+}
+
+TEST(VirtualPrlArmFaults, SdoAbortAtStartup) {
+  Rig rig;
+  rig.arm->node(4).abort_sdo_index(co::object::kSyncTimeoutFactor);
+  ASSERT_TRUE(rig.drives->enable().ok());
+  rig.step_until([&] { return rig.drives->status().state == DriveState::Fault; }, 500ms);
+  EXPECT_EQ(rig.drives->status().fault_joint, 4);
+  EXPECT_EQ(rig.drives->joint(4).fault_cause(), JointFault::SdoAbort);
+  EXPECT_EQ(rig.drives->status().fault_code, co::sdo_abort::kGeneral);
+  rig.arm->node(4).abort_sdo_index(0);
+  expect_recovery(rig);
+}
+
+TEST(VirtualPrlArmFaults, MissingNodeAtStartupIsABootTimeout) {
+  Rig rig;
+  rig.arm->node(6).set_silent(true);
+  ASSERT_TRUE(rig.drives->enable().ok());
+  const Nanoseconds took = rig.step_until([&] { return rig.drives->status().state == DriveState::Fault; }, 1000ms);
+  EXPECT_LE(took, 510ms);  // 500 ms boot timeout
+  EXPECT_EQ(rig.drives->joint(6).fault_cause(), JointFault::BootTimeout);
+}
+
+TEST(VirtualPrlArmFaults, RandomFaultSequencesAlwaysEndSafeAndRecover) {
+  std::mt19937 rng(0x5eed'0007U);
+  Rig rig;
+  moving(rig);
+  for (int round = 0; round < 12; ++round) {
+    const int joint = static_cast<int>(rng() % kDofs);
+    const int kind = static_cast<int>(rng() % 5);
+    auto& node = rig.arm->node(joint);
+    switch (kind) {
+      case 0: node.inject_emcy(static_cast<std::uint16_t>(0x2000 + rng() % 0x1000)); break;
+      case 1: node.inject_fault_bit(); break;
+      case 2: node.reset(rig.now); break;
+      case 3: node.drop_tpdos(3 + static_cast<int>(rng() % 5)); break;
+      default: node.set_silent(true); break;
+    }
+    const Nanoseconds budget = kExchange * (kind == 4 ? kSilentSafeStateCycles : kSafeStateCycles);
+    const Nanoseconds took = rig.step_until([&] { return rig.safe(); }, budget);
+    ASSERT_LE(took, budget) << "round " << round << " kind " << kind;
+    EXPECT_EQ(rig.drives->status().fault_joint, joint);
+    node.set_silent(false);
+    rig.step(40ms);
+    ASSERT_TRUE(rig.enable_and_wait()) << "round " << round;
+    ASSERT_TRUE(rig.drives->command_velocity(moving_command()).ok());
+    rig.step(static_cast<Nanoseconds>(std::chrono::milliseconds{20 + rng() % 40}));
+  }
+}
+
+TEST(VirtualPrlArm, SdoClientReadsTheDeviceNameSegmented) {
+  Rig rig;
+  rig.step(2ms);
+  co::SdoClient sdo;
+  auto& master = rig.net->endpoint(2);
+  ASSERT_TRUE(sdo.bind(master, 3, 50ms).ok());
+  ASSERT_TRUE(sdo.upload(co::object::kDeviceName, 0, rig.now).ok());
+  for (int i = 0; i < 20 && sdo.state() == co::SdoClient::State::Busy; ++i) {
+    rig.now += 1ms;
+    rig.arm->update(rig.now);
+    spb::hal::CanFrame f;
+    while (master.receive(f).value()) (void)sdo.handle(f, rig.now);
+  }
+  ASSERT_EQ(sdo.state(), co::SdoClient::State::Done);
+  EXPECT_EQ(std::string(reinterpret_cast<const char*>(sdo.data()), sdo.size()), "Schunk PRL+ virtual drive");
+}
+
+}  // namespace
