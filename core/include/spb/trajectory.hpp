@@ -141,8 +141,10 @@ class Trajectory {
   };
   struct Blend {              // blend around knot j (between segments j-1 and j)
     Vector3 x_start;          // position at the blend start, m
+    Vector3 x_end;            // position at the blend end, m
     Vector3 accel;            // (v_jk - v_ij) / tb, m/s^2
     Scalar start{};           // blend start time, s
+    Scalar end{};             // blend end time, s (t0 + tb0 for the first, tn for the last)
     Scalar tb{};              // blend duration, s
     Scalar half_tb{};         // tb / 2
     Scalar c_in{};            // 1 / (2 tb t_ij): 1 - u_ij = c_in (tb - dt)^2
@@ -275,15 +277,17 @@ Status Trajectory<Capacity, Scalar>::generate(std::span<const Waypoint<Scalar>> 
     b.c_out = Scalar(1) / (Scalar(2) * w.tb * t_out);
     b.u_accel = Scalar(4) / (w.tb * w.tb);
     b.accel = (out.velocity - in.velocity) / w.tb;
+    b.end = blend_end(j - 1);
     b.x_start = knot_x_[index(j)] - b.half_tb * in.velocity;
+    b.x_end = knot_x_[index(j)] + b.half_tb * out.velocity;
     const bool finite = std::isfinite(b.c_in) && std::isfinite(b.c_out) && std::isfinite(b.u_accel) &&
-                        b.accel.allFinite() && b.x_start.allFinite();
+                        b.accel.allFinite() && b.x_start.allFinite() && b.x_end.allFinite();
     if (!finite) {
       clear();
       return Status(Error::NonFinite, j - 1);
     }
     piece_start_[index(2 * (j - 1))] = b.start;
-    if (j < n) piece_start_[index(2 * j - 1)] = blend_end(j - 1);
+    if (j < n) piece_start_[index(2 * j - 1)] = b.end;
   }
   count_ = n;
   return Status();
@@ -385,8 +389,10 @@ void Trajectory<Capacity, Scalar>::evaluate_blend(Scalar t, int knot, Sample<Sca
   const Segment& in = segments_[index(knot - 1)];
   const Segment& out = segments_[index(knot)];
   const Quaternion& qj = knot_q_[index(knot)];
+  // Time since the blend start and until its end, each exact at its own end (rest at t0, tn).
   const Scalar dt = t - b.start;
-  const Scalar r = b.tb - dt;
+  const Scalar r = b.end - t;
+  const bool first_half = dt <= b.half_tb;
 
   // q_ij = slerp(q_i, q_j; u_ij) = exp(-(1 - u_ij) w_ij) q_j and q_jk = exp(u_jk w_jk) q_j
   // (eqs. 14, 17-19), with 1 - u_ij = c_in r^2 and u_jk = c_out dt^2.
@@ -407,7 +413,7 @@ void Trajectory<Capacity, Scalar>::evaluate_blend(Scalar t, int knot, Sample<Sca
   Scalar u;
   Scalar u_d;
   Scalar u_dd;
-  if (dt <= b.half_tb) {
+  if (first_half) {
     u = Scalar(0.5) * b.u_accel * dt * dt;
     u_d = b.u_accel * dt;
     u_dd = b.u_accel;
@@ -421,8 +427,11 @@ void Trajectory<Capacity, Scalar>::evaluate_blend(Scalar t, int knot, Sample<Sca
   const Scalar lambda = Scalar(0.5) * d.squaredNorm();
   const SlerpWeights<Scalar> w = slerp_weights<kOrder>(u, lambda);
   s.q = Quaternion(w.a.f * q1.coeffs() + w.b.f * q2.coeffs());
-  const Vector3& v_in = in.velocity;
-  s.x = b.x_start + dt * (v_in + Scalar(0.5) * dt * b.accel);
+  if (first_half) {
+    s.x = b.x_start + dt * (in.velocity + Scalar(0.5) * dt * b.accel);
+  } else {
+    s.x = b.x_end - r * (out.velocity - Scalar(0.5) * r * b.accel);
+  }
   if constexpr (kLevel == Eval::Pose) return;
 
   const Scalar beta_d = Scalar(-2) * b.c_in * r;
@@ -437,7 +446,7 @@ void Trajectory<Capacity, Scalar>::evaluate_blend(Scalar t, int knot, Sample<Sca
   const Scalar b_d = w.b.f_u * u_d + w.b.f_l * lambda_d;
   const Quaternion q_d(w.a.f * q1_d + w.b.f * q2_d + a_d * q1.coeffs() + b_d * q2.coeffs());
   s.omega = angular_velocity(s.q, q_d);
-  s.v = v_in + dt * b.accel;
+  s.v = first_half ? Vector3(in.velocity + dt * b.accel) : Vector3(out.velocity - r * b.accel);
   if constexpr (kLevel == Eval::Velocity) return;
 
   const Scalar beta_dd = Scalar(2) * b.c_in;

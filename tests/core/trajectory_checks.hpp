@@ -1,0 +1,297 @@
+#pragma once
+// Checks shared by the trajectory tests: every property of a generated trajectory that holds for
+// any valid input (unit norm, continuity, analytic derivatives against finite differences,
+// constant axis and straight lines between blends, the paper's blend equations, rest at both
+// ends, cursor equals random access). Each check records its worst value in TrajectoryStats so
+// the tests can print what they measured.
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <random>
+#include <type_traits>
+#include <vector>
+
+#include "spb/quaternion.hpp"
+#include "spb/trajectory.hpp"
+
+namespace spb::test {
+
+/// Worst values seen over all checked trajectories (absolute, SI units).
+struct TrajectoryStats {
+  double pose_jump = 0;       ///< |q(tau) - q(tau - step)| at boundaries, step = continuity_step
+  double omega_jump = 0;      ///< |omega(tau) - omega(tau - step)|
+  double pose_jump_excess = 0;   ///< pose jump beyond |omega| step / 2 (what continuity allows)
+  double omega_jump_excess = 0;  ///< omega jump beyond max|alpha| step
+  double omega_error = 0;     ///< |omega - d/dt orientation| beyond the floor, relative to 1 + |omega|
+  double alpha_error = 0;     ///< |alpha - d/dt omega| beyond the floor, relative to 1 + |alpha|
+  double v_error = 0;         ///< |v - dx/dt|, relative to 1 + |v|
+  double a_error = 0;         ///< |a - dv/dt|, relative to 1 + |a|
+  double norm_error = 0;      ///< | |q| - 1 |
+  double axis_error = 0;      ///< |omega - rotation vector of q_k q_j* / (t_k - t_j)| in linear regions
+  double slerp_error = 0;     ///< |q - slerp(q_j, q_k; u)| in linear, |q - eqs. 14-20, 30| in blends
+  double line_error = 0;      ///< |x - straight line| and |v - constant| in linear regions
+  double rest_error = 0;      ///< |pose - end waypoint| + |twist| at t0 and tn
+  long samples = 0;           ///< number of sample() calls made by the checks
+
+  void print(const char* label) const {
+    std::printf(
+        "[%s] over %ld samples: continuity (step %s) max pose jump %.3e, max omega jump %.3e rad/s, "
+        "beyond first-order bound: pose %.3e, omega %.3e; derivative errors (relative): omega %.3e, "
+        "alpha %.3e, v %.3e, a %.3e; |q|-1 %.3e; linear axis %.3e rad/s; eqs. 1/14-20 %.3e; "
+        "straight line %.3e; rest at ends %.3e\n",
+        label, samples, step_label, pose_jump, omega_jump, pose_jump_excess, omega_jump_excess, omega_error,
+        alpha_error, v_error, a_error, norm_error, axis_error, slerp_error, line_error, rest_error);
+  }
+  const char* step_label = "1e-9 s";
+};
+
+/// Tolerances of the checks; double values are a few hundred times the measured round-off.
+template <class Scalar>
+struct Tolerances {
+  static constexpr bool kFloat = std::is_same_v<Scalar, float>;
+  double continuity_step = kFloat ? 2.5e-4 : 1e-9;  ///< s; float time resolution at t ~ 100 s is 8e-6
+  double jump_slack = kFloat ? 2e-5 : 1e-12;      ///< allowed jump beyond the first-order bound
+  double derivative = kFloat ? 2e-2 : 1e-7;       ///< relative error of analytic vs numeric
+  double fd_step = kFloat ? 2e-3 : 1e-4;          ///< s, largest finite-difference step
+  /// Round-off floor of omega (rad) and alpha (rad s) errors: divided by the shortest blend
+  /// tb_min (omega) or tb_min^2 (alpha), because rounding of q (~eps) becomes eps/tb in omega
+  /// and eps/tb^2 in alpha, and numeric differentiation over h ~ tb/16 amplifies it further.
+  double floor = kFloat ? 1e-4 : 1e-13;
+  double norm = kFloat ? 1e-6 : 1e-14;            ///< | |q| - 1 |
+  double exact = kFloat ? 2e-5 : 1e-12;           ///< agreement with the independent formulas
+};
+
+template <class Scalar>
+using Vec3 = Eigen::Matrix<Scalar, 3, 1>;
+
+inline Eigen::Vector3d to_double(const Vec3<float>& v) { return v.cast<double>(); }
+inline Eigen::Vector3d to_double(const Vec3<double>& v) { return v; }
+inline Eigen::Quaterniond to_double(const Eigen::Quaternionf& q) { return q.cast<double>(); }
+inline Eigen::Quaterniond to_double(const Eigen::Quaterniond& q) { return q; }
+
+/// Knot times of the trajectory built from the user waypoints, the virtual ones included.
+template <int C, class Scalar>
+std::vector<double> knot_times(const Trajectory<C, Scalar>& tr) {
+  const int n = tr.size();
+  std::vector<double> t;
+  t.push_back(double(tr.waypoint(0).t));
+  t.push_back(double(tr.waypoint(0).t) + 0.5 * double(tr.waypoint(0).tb));
+  for (int i = 1; i + 1 < n; ++i) t.push_back(double(tr.waypoint(i).t));
+  t.push_back(double(tr.waypoint(n - 1).t) - 0.5 * double(tr.waypoint(n - 1).tb));
+  t.push_back(double(tr.waypoint(n - 1).t));
+  return t;
+}
+
+/// User waypoint behind knot j (0, 0, 1, ..., n-2, n-1, n-1).
+template <int C, class Scalar>
+const Waypoint<Scalar>& knot_waypoint(const Trajectory<C, Scalar>& tr, int j) {
+  return tr.waypoint(std::clamp(j - 1, 0, tr.size() - 1));
+}
+
+/// Numeric derivative by Richardson extrapolation of central differences (error O(h^4)).
+template <class F>
+Eigen::Vector3d richardson(F&& f, double t, double h) {
+  const Eigen::Vector3d d1 = (f(t + h) - f(t - h)) / (2 * h);
+  const Eigen::Vector3d d2 = (f(t + h / 2) - f(t - h / 2)) / h;
+  return (4 * d2 - d1) / 3;
+}
+
+/// Runs every check on tr; records worst values in stats; EXPECTs against tol.
+template <int C, class Scalar>
+void check_trajectory(const Trajectory<C, Scalar>& tr, std::mt19937& rng, TrajectoryStats& stats,
+                      const Tolerances<Scalar>& tol = {}, int points_per_piece = 1) {
+  const int n = tr.size();
+  ASSERT_GE(n, 2);
+  const int pieces = tr.piece_count();
+  ASSERT_EQ(pieces, 2 * n - 1);
+  const double t0 = double(tr.start_time());
+  const double tn = double(tr.end_time());
+  const std::vector<double> knot_t = knot_times(tr);
+  double tb_min = double(tr.waypoint(0).tb);
+  for (int i = 1; i < n; ++i) tb_min = std::min(tb_min, double(tr.waypoint(i).tb));
+  const double floor_omega = tol.floor / tb_min;
+  const double floor_alpha = tol.floor / (tb_min * tb_min);
+  const auto at = [&](double t) {
+    ++stats.samples;
+    return tr.sample(Scalar(t));
+  };
+  const auto piece_end = [&](int p) { return p + 1 < pieces ? double(tr.piece_start(p + 1)) : tn; };
+
+  for (int i = 1; i < n; ++i) {
+    EXPECT_GE(tr.waypoint(i).q.coeffs().dot(tr.waypoint(i - 1).q.coeffs()), Scalar(0)) << "signs not aligned at " << i;
+  }
+
+  // Rest at both ends, and hold outside [t0, tn].
+  for (const bool at_end : {false, true}) {
+    const Waypoint<Scalar>& w = tr.waypoint(at_end ? n - 1 : 0);
+    const Sample<Scalar> s = at(at_end ? tn : t0);
+    const double err = (to_double(s.x) - to_double(w.x)).norm() +
+                       (to_double(s.q).coeffs() - to_double(w.q).coeffs()).norm() + to_double(s.v).norm() +
+                       to_double(s.omega).norm();
+    stats.rest_error = std::max(stats.rest_error, err);
+    EXPECT_LE(err, tol.exact) << "not at rest at " << (at_end ? "tn" : "t0");
+    for (const double outside : {at_end ? tn + 1.0 : t0 - 1.0, at_end ? tn + 1e6 : t0 - 1e6}) {
+      const Sample<Scalar> h = at(outside);
+      EXPECT_EQ(h.region, Region::Hold);
+      EXPECT_EQ(h.index, at_end ? n - 1 : 0);
+      EXPECT_EQ(h.q.coeffs(), w.q.coeffs());
+      EXPECT_EQ(h.x, w.x);
+      EXPECT_EQ(h.v.norm() + h.omega.norm() + h.a.norm() + h.alpha.norm(), Scalar(0));
+    }
+  }
+
+  // Continuity of pose, position, omega and v across every region boundary and blend middle.
+  std::vector<double> boundaries;
+  for (int p = 1; p < pieces; ++p) boundaries.push_back(double(tr.piece_start(p)));
+  for (int p = 0; p < pieces; p += 2) boundaries.push_back(0.5 * (double(tr.piece_start(p)) + piece_end(p)));
+  for (const double boundary : boundaries) {
+    // Scalar-representable times; step is the exact distance between them.
+    const double tau = double(Scalar(boundary));
+    const double step = tau - double(Scalar(tau - tol.continuity_step));
+    if (tau - 2 * step < t0 || tau > tn || !(step > 0)) continue;
+    const Sample<Scalar> before = at(tau - step);
+    const Sample<Scalar> after = at(tau);
+    const Sample<Scalar> earlier = at(tau - 2 * step);
+    // Second-order allowance: max|d2q/dt2| <= |alpha|/2 + |omega|^2/4, and the jerk estimated
+    // from the two samples before the boundary.
+    const double jerk = (to_double(before.alpha) - to_double(earlier.alpha)).norm() / step;
+    const double dq = (to_double(after.q).coeffs() - to_double(before.q).coeffs()).norm();
+    const double dw = (to_double(after.omega) - to_double(before.omega)).norm();
+    const double dx = (to_double(after.x) - to_double(before.x)).norm();
+    const double dv = (to_double(after.v) - to_double(before.v)).norm();
+    const double w_max = std::max(to_double(after.omega).norm(), to_double(before.omega).norm());
+    const double alpha_max = std::max(to_double(after.alpha).norm(), to_double(before.alpha).norm());
+    const double v_max = std::max(to_double(after.v).norm(), to_double(before.v).norm());
+    const double a_max = std::max(to_double(after.a).norm(), to_double(before.a).norm());
+    const double q_excess = dq - 0.5 * w_max * step * 1.001 - step * step * (alpha_max / 2 + w_max * w_max / 4);
+    const double w_excess = dw - alpha_max * step * 1.001 - step * step * jerk * 1.5;
+    stats.pose_jump = std::max(stats.pose_jump, dq);
+    stats.omega_jump = std::max(stats.omega_jump, dw);
+    stats.pose_jump_excess = std::max(stats.pose_jump_excess, q_excess);
+    stats.omega_jump_excess = std::max(stats.omega_jump_excess, w_excess);
+    EXPECT_LE(q_excess, tol.jump_slack) << "orientation jumps at t = " << tau;
+    EXPECT_LE(w_excess, tol.jump_slack * (1 + w_max + alpha_max) + floor_omega) << "omega jumps at t = " << tau;
+    EXPECT_LE(dx - v_max * step * 1.001, tol.jump_slack * (1 + v_max)) << "position jumps at t = " << tau;
+    EXPECT_LE(dv - a_max * step * 1.001, tol.jump_slack * (1 + v_max + a_max)) << "v jumps at t = " << tau;
+  }
+
+  // Per piece: derivatives against finite differences at random interior points, the paper's
+  // formulas, constant axis and straight lines in linear regions.
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int p = 0; p < pieces; ++p) {
+    const double begin = double(tr.piece_start(p));
+    const double end = piece_end(p);
+    const bool blend = p % 2 == 0;
+    const double middle = 0.5 * (begin + end);
+    // Keep clear of the second-derivative jumps at both ends and at the blend middle.
+    const double room = blend ? 0.5 * (end - begin) : end - begin;
+    // Power-of-two step and Scalar-representable times keep t +- h, t +- h/2 exact.
+    const double h = std::exp2(std::floor(std::log2(std::min(tol.fd_step, room / 8))));
+    if (!(room > 4 * h) || h < (std::is_same_v<Scalar, float> ? 1e-4 : 1e-7)) continue;
+    for (int k = 0; k < points_per_piece; ++k) {
+      double t = begin + 2 * h + (room - 4 * h) * unit(rng);
+      if (blend && unit(rng) < 0.5) t += 0.5 * (end - begin);
+      t = double(Scalar(t));
+      if (std::abs(t - middle) < 2 * h) continue;
+      const Sample<Scalar> s = at(t);
+      EXPECT_EQ(s.region, blend ? Region::Blend : Region::Linear);
+      EXPECT_EQ(s.index, blend ? p / 2 : (p - 1) / 2);
+      const double norm_err = std::abs(double(s.q.norm()) - 1.0);
+      stats.norm_error = std::max(stats.norm_error, norm_err);
+      EXPECT_LE(norm_err, tol.norm);
+
+      const Eigen::Quaterniond q0 = to_double(s.q);
+      // Rounding of t in Scalar moves the orientation by about |omega| eps |t|.
+      const double time_slack =
+          4 * double(std::numeric_limits<Scalar>::epsilon()) * (1 + std::abs(t)) * (1 + to_double(s.omega).norm());
+      const Eigen::Vector3d omega_fd = richardson(
+          [&](double tt) -> Eigen::Vector3d {
+            const Eigen::Quaterniond q = to_double(at(tt).q);
+            return rotation_vector<double>(q * q0.conjugate());
+          },
+          t, h);
+      const Eigen::Vector3d alpha_fd = richardson([&](double tt) { return to_double(at(tt).omega); }, t, h);
+      const Eigen::Vector3d v_fd = richardson([&](double tt) { return to_double(at(tt).x); }, t, h);
+      const Eigen::Vector3d a_fd = richardson([&](double tt) { return to_double(at(tt).v); }, t, h);
+      const double ew = std::max(0.0, (omega_fd - to_double(s.omega)).norm() - floor_omega) / (1 + to_double(s.omega).norm());
+      const double ea = std::max(0.0, (alpha_fd - to_double(s.alpha)).norm() - floor_alpha) / (1 + to_double(s.alpha).norm());
+      const double ev = (v_fd - to_double(s.v)).norm() / (1 + to_double(s.v).norm());
+      const double eacc = (a_fd - to_double(s.a)).norm() / (1 + to_double(s.a).norm());
+      stats.omega_error = std::max(stats.omega_error, ew);
+      stats.alpha_error = std::max(stats.alpha_error, ea);
+      stats.v_error = std::max(stats.v_error, ev);
+      stats.a_error = std::max(stats.a_error, eacc);
+      EXPECT_LE(ew, tol.derivative) << "omega vs orientation at t = " << t << " piece " << p;
+      EXPECT_LE(ea, tol.derivative) << "alpha vs omega at t = " << t << " piece " << p;
+      EXPECT_LE(ev, tol.derivative) << "v vs x at t = " << t << " piece " << p;
+      EXPECT_LE(eacc, tol.derivative) << "a vs v at t = " << t << " piece " << p;
+
+      if (blend) {
+        // Eqs. 10-20 and 29-30 evaluated independently with the free slerp.
+        const int j = p / 2 + 1;
+        const double tb = double(knot_waypoint(tr, j).tb);
+        const double t_ij = knot_t[std::size_t(j)] - knot_t[std::size_t(j - 1)];
+        const double t_jk = knot_t[std::size_t(j + 1)] - knot_t[std::size_t(j)];
+        const double dt = t - begin;
+        const double u_ij = (t_ij - tb / 2) / t_ij + dt / t_ij - dt * dt / (2 * t_ij * tb);
+        const double u_jk = dt * dt / (2 * tb * t_jk);
+        const double u_j = dt <= tb / 2 ? 2 * dt * dt / (tb * tb) : 1 - 2 * (tb - dt) * (tb - dt) / (tb * tb);
+        const Eigen::Quaterniond qi = to_double(knot_waypoint(tr, j - 1).q);
+        const Eigen::Quaterniond qj = to_double(knot_waypoint(tr, j).q);
+        const Eigen::Quaterniond qk = to_double(knot_waypoint(tr, j + 1).q);
+        const Eigen::Quaterniond expected = slerp(slerp(qi, qj, u_ij), slerp(qj, qk, u_jk), u_j);
+        const double err = (expected.coeffs() - q0.coeffs()).norm();
+        stats.slerp_error = std::max(stats.slerp_error, err);
+        EXPECT_LE(err, tol.exact + time_slack) << "blend differs from eqs. 14-20, 30 at t = " << t;
+      } else {
+        const int j = (p + 1) / 2;
+        const double tj = knot_t[std::size_t(j)];
+        const double dt = knot_t[std::size_t(j + 1)] - tj;
+        const Eigen::Quaterniond qj = to_double(knot_waypoint(tr, j).q);
+        const Eigen::Quaterniond qk = to_double(knot_waypoint(tr, j + 1).q);
+        const double u = (t - tj) / dt;
+        const double slerp_err = (slerp(qj, qk, u).coeffs() - q0.coeffs()).norm();
+        // Signs are aligned, so the slerp follows 2 log(q_k q_j*) (not its shortest flip at 180 degrees).
+        const Eigen::Vector3d axis = 2 * quat_log<double>(qk * qj.conjugate()) / dt;
+        const double axis_err = (axis - to_double(s.omega)).norm();
+        const Eigen::Vector3d xj = to_double(knot_waypoint(tr, j).x);
+        const Eigen::Vector3d vel = (to_double(knot_waypoint(tr, j + 1).x) - xj) / dt;
+        const double line_err = (xj + (t - tj) * vel - to_double(s.x)).norm() + (vel - to_double(s.v)).norm();
+        stats.slerp_error = std::max(stats.slerp_error, slerp_err);
+        stats.axis_error = std::max(stats.axis_error, axis_err);
+        stats.line_error = std::max(stats.line_error, line_err);
+        EXPECT_LE(slerp_err, tol.exact + time_slack) << "linear region differs from eq. 1 at t = " << t;
+        EXPECT_LE(axis_err, tol.exact * (1 + axis.norm())) << "axis not that of q_k q_j* at t = " << t;
+        EXPECT_LE(line_err, tol.exact * (1 + vel.norm() * (1 + std::abs(t)))) << "not straight at t = " << t;
+        EXPECT_EQ(s.alpha.norm() + s.a.norm(), Scalar(0)) << "acceleration in a linear region";
+      }
+    }
+  }
+
+  // A cursor marching forward, then backward, gives exactly the random-access samples.
+  TrajectoryCursor cursor;
+  const double span = tn - t0;
+  for (const double dir : {1.0, -1.0}) {
+    for (int k = 0; k <= 40; ++k) {
+      const double frac = dir > 0 ? k / 40.0 : 1.0 - k / 40.0;
+      const Scalar t = Scalar(t0 + (frac * 1.2 - 0.1) * span);
+      const Sample<Scalar> a = tr.sample(t, cursor);
+      const Sample<Scalar> b = tr.sample(t);
+      stats.samples += 2;
+      EXPECT_EQ(a.q.coeffs(), b.q.coeffs());
+      EXPECT_EQ(a.omega, b.omega);
+      EXPECT_EQ(a.alpha, b.alpha);
+      EXPECT_EQ(a.x, b.x);
+      EXPECT_EQ(a.region, b.region);
+      EXPECT_EQ(a.index, b.index);
+    }
+  }
+}
+
+}  // namespace spb::test
