@@ -307,6 +307,7 @@ void CanopenJoint::advance_config(Nanoseconds now) noexcept {
 void CanopenJoint::finish_config(Nanoseconds now) noexcept {
   if (!send(nmt_frame(NmtCommand::Start, config_.node_id)).ok()) return;
   nmt_started_ = true;
+  last_cw_ = controlword::kShutdown;  // written by the last configuration step
   phase_ = JointPhase::Starting;
   starting_cycles_ = 0;
   if (config_.node_heartbeat.count() > 0) heartbeat_.arm(now);
@@ -355,6 +356,8 @@ Status CanopenJoint::exchange(double period_s) noexcept {
     case JointPhase::Starting:
       if (state == Cia402State::OperationEnabled && mode_ok && fresh_) {
         phase_ = JointPhase::Enabled;
+        vl_target_ = 0;  // setpoints start only after Operation Enabled is confirmed
+        ip_velocity_ = 0.0;
         ip_position_ = position_;
         cw = static_cast<std::uint16_t>(controlword::kEnableOperation | (halt_ ? controlword::kHalt : 0U));
         break;
@@ -363,7 +366,7 @@ Status CanopenJoint::exchange(double period_s) noexcept {
         fault(JointFault::EnableTimeout, emcy_code::kGeneric);
         break;
       }
-      cw = controlword_toward_enabled(state, last_cw_);
+      cw = have_statusword_ ? controlword_toward_enabled(state, last_cw_) : last_cw_;
       if (cw == controlword::kEnableOperation && !mode_ok) cw = controlword::kSwitchOn;
       break;
     case JointPhase::Enabled:

@@ -1,0 +1,324 @@
+// One CANopen joint against a scripted node: the exact start-up frame sequence (NMT reset,
+// boot-up, SDO configuration with the CiA 301 PDO mapping order and read-back, NMT start),
+// the controlword walk to Operation Enabled, the fault-reset quirk, and fault detection.
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <map>
+#include <tuple>
+#include <vector>
+
+#include "fakes/scripted_can_bus.hpp"
+#include "spb/hal/canopen/canopen_joint.hpp"
+#include "spb/hal/canopen/nmt.hpp"
+#include "spb/hal/canopen/protocol.hpp"
+
+namespace {
+
+using namespace std::chrono_literals;
+using spb::hal::CanFrame;
+using spb::hal::Nanoseconds;
+namespace co = spb::hal::canopen;
+using co::JointFault;
+using co::JointPhase;
+using spb::test::frame_of;
+using spb::test::payload;
+using spb::test::ScriptedCanBus;
+using Bytes = std::vector<std::uint8_t>;
+
+constexpr std::uint8_t kId = 3;
+
+// A scripted node: boots on NMT reset, answers SDOs from a table (writes are stored and read
+// back), and records everything. Independent of the library's virtual arm.
+struct ScriptedNode {
+  std::map<std::pair<std::uint16_t, std::uint8_t>, std::uint32_t> objects{
+      {{0x1000, 0}, 0x0002'0192U}, {{0x6502, 0}, 0x43U}};
+  bool booting_replies = true;
+  std::pair<std::uint16_t, std::uint8_t> corrupt{0, 0};  // object whose read-back is wrong
+
+  void respond(const CanFrame& f, ScriptedCanBus& bus) {
+    if (f.id == 0x000 && f.data[0] == 0x82 && f.data[1] == kId && booting_replies) {
+      bus.push(frame_of(0x703, {0x00}));
+      return;
+    }
+    if (f.id != 0x600U + kId) return;
+    const std::uint8_t cs = f.data[0];
+    const std::uint16_t index = co::get_u16(&f.data[1]);
+    const std::uint8_t sub = f.data[3];
+    CanFrame r = frame_of(0x580U + kId, {0, f.data[1], f.data[2], sub, 0, 0, 0, 0});
+    if ((cs & 0xE0) == 0x20) {
+      const std::uint32_t size = 4U - ((cs >> 2) & 3U);
+      std::uint32_t v = co::get_u32(&f.data[4]);
+      if (size < 4) v &= (1U << (8 * size)) - 1U;
+      objects[{index, sub}] = v;
+      if (index == 0x6060) objects[{0x6061, 0}] = v;
+      r.data[0] = 0x60;
+    } else if ((cs & 0xE0) == 0x40) {
+      std::uint32_t v = objects.count({index, sub}) ? objects[{index, sub}] : 0;
+      if (std::make_pair(index, sub) == corrupt) v ^= 1U;
+      r.data[0] = 0x43;
+      co::put_u32(&r.data[4], v);
+    }
+    bus.push(r);
+  }
+};
+
+struct JointRig : ::testing::Test {
+  void SetUp() override {
+    bus.responder = [this](const CanFrame& f, ScriptedCanBus& b) { node.respond(f, b); };
+    config.node_id = kId;
+    ASSERT_TRUE(joint.bind(bus, config).ok());
+  }
+  void deliver() {
+    while (!bus.inbox.empty()) {
+      const CanFrame f = bus.inbox.front();
+      bus.inbox.pop_front();
+      joint.handle(f, now);
+    }
+  }
+  void tick(Nanoseconds dt = 1ms) {
+    now += dt;
+    deliver();
+    joint.update(now);
+    deliver();
+  }
+  // One exchange cycle in which the drive answers the SYNC with `statusword` and mode 2.
+  std::uint16_t cycle(std::uint16_t statusword, std::int8_t mode = 2, std::int32_t position = 1000) {
+    EXPECT_TRUE(joint.exchange(0.004).ok());
+    const std::uint16_t cw = co::get_u16(&bus.sent.back().data[0]);
+    joint.sync_sent();
+    bus.push(frame_of(0x183, {static_cast<std::uint8_t>(statusword & 0xFF), static_cast<std::uint8_t>(statusword >> 8),
+                              static_cast<std::uint8_t>(mode)}));
+    CanFrame t3 = frame_of(0x383, {0, 0, 0, 0, 0, 0, 0, 0});
+    co::put_u32(&t3.data[0], static_cast<std::uint32_t>(position));
+    bus.push(t3);
+    tick(4ms);
+    return cw;
+  }
+  void start() {
+    ASSERT_TRUE(joint.initialise(now).ok());
+    for (int i = 0; i < 10; ++i) tick();
+    ASSERT_EQ(joint.phase(), JointPhase::Starting);
+  }
+  void enable() {
+    start();
+    cycle(0x0040);
+    cycle(0x0021);
+    cycle(0x0033);
+    cycle(0x0037);
+    cycle(0x0037);
+    ASSERT_EQ(joint.phase(), JointPhase::Enabled);
+  }
+
+  ScriptedCanBus bus;
+  ScriptedNode node;
+  co::JointConfig config;
+  co::CanopenJoint joint;
+  Nanoseconds now{0};
+};
+
+using Request = std::tuple<std::uint8_t, std::uint16_t, std::uint8_t, std::uint32_t>;  // cs, index, sub, value
+
+std::vector<Request> sdo_requests(const std::vector<CanFrame>& frames) {
+  std::vector<Request> out;
+  for (const CanFrame& f : frames) {
+    if (f.id != 0x600U + kId) continue;
+    const std::uint32_t v = (f.data[0] & 0xE0) == 0x20 ? co::get_u32(&f.data[4]) : 0;
+    out.emplace_back(f.data[0], co::get_u16(&f.data[1]), f.data[3], v);
+  }
+  return out;
+}
+
+TEST_F(JointRig, StartUpSequenceIsExact) {
+  start();
+  ASSERT_GE(bus.sent.size(), 2U);
+  EXPECT_EQ(bus.sent.front().id, 0x000U);
+  EXPECT_EQ(payload(bus.sent.front()), (Bytes{0x82, kId}));  // NMT reset communication
+  const std::vector<Request> expected = {
+      {0x40, 0x1000, 0, 0}, {0x40, 0x6502, 0, 0},
+      {0x2B, 0x1017, 0, 20}, {0x23, 0x1016, 1, 0x0001'003CU}, {0x2F, 0x200E, 0, 5},
+      // RPDO1: disable, count 0, entries, count, transmission type, enable, read back.
+      {0x23, 0x1400, 1, 0x8000'0203U}, {0x2F, 0x1600, 0, 0}, {0x23, 0x1600, 1, 0x6040'0010U},
+      {0x23, 0x1600, 2, 0x6042'0010U}, {0x23, 0x1600, 3, 0x60C1'0120U}, {0x2F, 0x1600, 0, 3},
+      {0x2F, 0x1400, 2, 1}, {0x23, 0x1400, 1, 0x203}, {0x40, 0x1600, 0, 0}, {0x40, 0x1600, 1, 0},
+      {0x40, 0x1600, 2, 0}, {0x40, 0x1600, 3, 0}, {0x40, 0x1400, 1, 0},
+      // TPDO1: statusword + mode display.
+      {0x23, 0x1800, 1, 0x8000'0183U}, {0x2F, 0x1A00, 0, 0}, {0x23, 0x1A00, 1, 0x6041'0010U},
+      {0x23, 0x1A00, 2, 0x6061'0008U}, {0x2F, 0x1A00, 0, 2}, {0x2F, 0x1800, 2, 1}, {0x23, 0x1800, 1, 0x183},
+      {0x40, 0x1A00, 0, 0}, {0x40, 0x1A00, 1, 0}, {0x40, 0x1A00, 2, 0}, {0x40, 0x1800, 1, 0},
+      // TPDO3: position + velocity actual.
+      {0x23, 0x1802, 1, 0x8000'0383U}, {0x2F, 0x1A02, 0, 0}, {0x23, 0x1A02, 1, 0x6064'0020U},
+      {0x23, 0x1A02, 2, 0x606C'0020U}, {0x2F, 0x1A02, 0, 2}, {0x2F, 0x1802, 2, 1}, {0x23, 0x1802, 1, 0x383},
+      {0x40, 0x1A02, 0, 0}, {0x40, 0x1A02, 1, 0}, {0x40, 0x1A02, 2, 0}, {0x40, 0x1802, 1, 0},
+      // Mode vl, confirmed by 0x6061, then Shutdown before NMT start (PRL+ quirk).
+      {0x2F, 0x6060, 0, 2}, {0x40, 0x6061, 0, 0}, {0x2B, 0x6040, 0, 6},
+  };
+  EXPECT_EQ(sdo_requests(bus.sent), expected);
+  EXPECT_EQ(bus.sent.back().id, 0x000U);
+  EXPECT_EQ(payload(bus.sent.back()), (Bytes{0x01, kId}));  // NMT start
+}
+
+TEST_F(JointRig, ControlwordWalkToOperationEnabled) {
+  start();
+  EXPECT_EQ(cycle(0x0040), 0x0006);  // first RPDO, no statusword yet: shutdown already sent by SDO
+  EXPECT_EQ(cycle(0x0021), 0x0006);  // switch on disabled -> shutdown
+  EXPECT_EQ(cycle(0x0033), 0x0007);  // ready -> switch on
+  EXPECT_EQ(cycle(0x0037), 0x000F);  // switched on -> enable operation
+  EXPECT_EQ(joint.phase(), JointPhase::Starting);
+  EXPECT_EQ(cycle(0x0037), 0x000F);  // enabled: setpoints allowed from here
+  EXPECT_EQ(joint.phase(), JointPhase::Enabled);
+  const CanFrame rpdo = bus.sent.back();
+  EXPECT_EQ(rpdo.id, 0x203U);
+  EXPECT_EQ(rpdo.len, 8);
+}
+
+TEST_F(JointRig, ModeNotConfirmedHoldsSwitchedOn) {
+  start();
+  cycle(0x0040, 1);
+  cycle(0x0021, 1);
+  EXPECT_EQ(cycle(0x0033, 1), 0x0007);
+  EXPECT_EQ(cycle(0x0033, 1), 0x0007);  // 0x6061 still says profile position: no enable
+  EXPECT_EQ(cycle(0x0033, 2), 0x0007);
+  EXPECT_EQ(cycle(0x0033, 2), 0x000F);
+}
+
+TEST_F(JointRig, FaultResetAfterNmtStartUsesARisingEdge) {
+  start();
+  std::size_t shutdown_sdo = 0, nmt_start = 0;
+  for (std::size_t i = 0; i < bus.sent.size(); ++i) {
+    const CanFrame& f = bus.sent[i];
+    if (f.id == 0x603 && co::get_u16(&f.data[1]) == 0x6040) shutdown_sdo = i;
+    if (f.id == 0 && f.data[0] == 0x01) nmt_start = i;
+  }
+  EXPECT_LT(shutdown_sdo, nmt_start);
+  cycle(0x0008);                     // the drive reports Fault
+  EXPECT_EQ(cycle(0x0008), 0x0080);  // rising edge of bit 7 after the Shutdown
+  EXPECT_EQ(cycle(0x0008), 0x0000);  // not cleared: bit 7 low again...
+  EXPECT_EQ(cycle(0x0040), 0x0080);  // ...and up again; now cleared
+  EXPECT_EQ(cycle(0x0021), 0x0006);
+}
+
+TEST_F(JointRig, BootTimeoutWhenTheNodeNeverAnswers) {
+  node.booting_replies = false;
+  ASSERT_TRUE(joint.initialise(now).ok());
+  tick(500ms);
+  EXPECT_EQ(joint.phase(), JointPhase::Booting);
+  tick(1ms);
+  EXPECT_EQ(joint.phase(), JointPhase::Fault);
+  EXPECT_EQ(joint.fault_cause(), JointFault::BootTimeout);
+}
+
+TEST_F(JointRig, ReadBackMismatchFaultsWithTheObject) {
+  node.corrupt = {0x1A00, 2};
+  ASSERT_TRUE(joint.initialise(now).ok());
+  for (int i = 0; i < 10; ++i) tick();
+  EXPECT_EQ(joint.fault_cause(), JointFault::ConfigMismatch);
+  EXPECT_EQ(joint.fault_code(), 0x1A0002U);
+}
+
+TEST_F(JointRig, WrongDeviceTypeIsRefused) {
+  node.objects[{0x1000, 0}] = 0x0002'0191U;
+  ASSERT_TRUE(joint.initialise(now).ok());
+  for (int i = 0; i < 5; ++i) tick();
+  EXPECT_EQ(joint.fault_cause(), JointFault::ConfigMismatch);
+  EXPECT_EQ(joint.fault_code(), 0x100000U);
+}
+
+TEST_F(JointRig, UnexpectedBootUpIsANodeResetFault) {
+  enable();
+  bus.push(frame_of(0x703, {0x00}));
+  tick();
+  EXPECT_EQ(joint.fault_cause(), JointFault::UnexpectedBoot);
+}
+
+TEST_F(JointRig, EmcyWithCodeFaultsAndErrorResetDoesNot) {
+  enable();
+  bus.push(frame_of(0x083, {0x00, 0x00, 0x00, 0, 0, 0, 0, 0}));
+  tick();
+  EXPECT_EQ(joint.phase(), JointPhase::Enabled);
+  bus.push(frame_of(0x083, {0x10, 0x43, 0x08, 0, 0, 0, 0, 0}));
+  tick();
+  EXPECT_EQ(joint.fault_cause(), JointFault::Emcy);
+  EXPECT_EQ(joint.fault_code(), 0x4310U);
+  EXPECT_EQ(joint.last_emcy().error_register, 0x08);
+  // In Fault the joint keeps commanding quick stop with zero setpoints.
+  ASSERT_TRUE(joint.exchange(0.004).ok());
+  EXPECT_EQ(payload(bus.sent.back()), (Bytes{0x02, 0x00, 0x00, 0x00, 0xE8, 0x03, 0x00, 0x00}));
+}
+
+TEST_F(JointRig, WrongTpdoLengthFaults) {
+  enable();
+  bus.push(frame_of(0x383, {1, 2, 3, 4}));
+  tick();
+  EXPECT_EQ(joint.fault_cause(), JointFault::PdoLength);
+}
+
+TEST_F(JointRig, MissingTpdosMarkStaleThenFaultAtTheLimit) {
+  enable();
+  auto silent_cycle = [&] {
+    ASSERT_TRUE(joint.exchange(0.004).ok());  // checks the TPDOs of the previous SYNC
+    joint.sync_sent();
+    tick(4ms);  // the drive answers nothing
+  };
+  silent_cycle();
+  EXPECT_TRUE(joint.fresh());  // the last cycle of enable() was answered
+  silent_cycle();
+  EXPECT_FALSE(joint.fresh());
+  EXPECT_EQ(joint.missed_cycles(), 1U);
+  silent_cycle();
+  EXPECT_EQ(joint.missed_cycles(), 2U);
+  EXPECT_EQ(joint.phase(), JointPhase::Enabled);
+  silent_cycle();  // third miss: stale_limit 3
+  EXPECT_EQ(joint.fault_cause(), JointFault::PdoTimeout);
+  EXPECT_EQ(joint.fault_code(), 0x8250U);
+}
+
+TEST_F(JointRig, HeartbeatTimeoutFaults) {
+  enable();
+  for (int i = 0; i < 3; ++i) {
+    bus.push(frame_of(0x703, {0x05}));
+    tick(1ms);  // received now
+    tick(59ms);
+  }
+  EXPECT_EQ(joint.phase(), JointPhase::Enabled);
+  tick(2ms);  // 61 ms after the last heartbeat, timeout 60 ms
+  EXPECT_EQ(joint.fault_cause(), JointFault::HeartbeatTimeout);
+}
+
+TEST_F(JointRig, VelocityAndIpTargetsGoOutOnlyWhenEnabled) {
+  start();
+  joint.set_velocity(1234, 1000.0);
+  cycle(0x0040);
+  EXPECT_EQ(co::get_u16(&bus.sent.back().data[2]), 0);  // not enabled yet: zero
+  cycle(0x0021);
+  cycle(0x0033);
+  cycle(0x0037);
+  cycle(0x0037);
+  joint.set_velocity(1234, 1000.0);
+  ASSERT_TRUE(joint.exchange(0.004).ok());
+  EXPECT_EQ(co::get_u16(&bus.sent.back().data[2]), 1234);
+  EXPECT_EQ(static_cast<std::int32_t>(co::get_u32(&bus.sent.back().data[4])), 1004);  // 1000 + 1000 * 0.004
+  joint.set_halt(true);
+  ASSERT_TRUE(joint.exchange(0.004).ok());
+  EXPECT_EQ(co::get_u16(&bus.sent.back().data[0]), 0x010F);
+  EXPECT_EQ(co::get_u16(&bus.sent.back().data[2]), 0);
+}
+
+TEST_F(JointRig, RejectsInvalidConfigurations) {
+  co::CanopenJoint j;
+  co::JointConfig c;
+  c.node_id = 0;
+  EXPECT_EQ(j.bind(bus, c).error(), spb::Error::InvalidArgument);
+  c = co::JointConfig{};
+  c.master_node_id = c.node_id;
+  EXPECT_EQ(j.bind(bus, c).error(), spb::Error::InvalidArgument);
+  c = co::JointConfig{};
+  c.stale_limit = 0;
+  EXPECT_EQ(j.bind(bus, c).error(), spb::Error::InvalidArgument);
+  c = co::JointConfig{};
+  c.node_heartbeat_timeout = c.node_heartbeat;
+  EXPECT_EQ(j.bind(bus, c).error(), spb::Error::InvalidArgument);
+}
+
+}  // namespace
