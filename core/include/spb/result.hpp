@@ -35,6 +35,7 @@ enum class Error : std::uint8_t {
   Overrun,             ///< a cycle ended after the next release
   Aborted,             ///< the operation was aborted by the peer or by request
   ParseError,          ///< malformed text input
+  PermissionDenied,    ///< the OS refused for lack of privilege (root, CAP_SYS_NICE, RLIMIT_MEMLOCK)
 };
 
 /// Short, stable, human-readable name of an error (never null).
@@ -63,6 +64,7 @@ constexpr const char* to_string(Error e) noexcept {
     case Error::Overrun: return "cycle overrun";
     case Error::Aborted: return "aborted";
     case Error::ParseError: return "parse error";
+    case Error::PermissionDenied: return "permission denied";
   }
   return "unknown error";
 }
