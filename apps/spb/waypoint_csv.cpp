@@ -3,6 +3,7 @@
 #include <array>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <string_view>
@@ -137,9 +138,16 @@ InputError describe_status(const WaypointFile& file, const Status& status) {
   if (i >= 0 && static_cast<std::size_t>(i) < file.lines.size()) {
     e.line = file.lines[static_cast<std::size_t>(i)];
     e.message = "waypoint " + std::to_string(i) + ": " + e.message;
-    if (status.error() == Error::BlendOverlap) {
-      e.message += " (its blend window reaches a neighbour's: need t_j + tb_j/2 <= t_k - tb_k/2,"
-                   " with the end waypoints' windows counted whole)";
+    if (status.error() == Error::BlendOverlap && i > 0) {
+      const auto& a = file.waypoints[static_cast<std::size_t>(i - 1)];
+      const auto& b = file.waypoints[static_cast<std::size_t>(i)];
+      const bool first = i - 1 == 0, last = static_cast<std::size_t>(i) + 1 == file.waypoints.size();
+      const double end_a = first ? a.t + a.tb : a.t + a.tb / 2;
+      const double begin_b = last ? b.t - b.tb : b.t - b.tb / 2;
+      char detail[160];
+      std::snprintf(detail, sizeof detail, " with waypoint %d (line %d): its window ends at %.6g s, after %.6g s",
+                    i - 1, file.lines[static_cast<std::size_t>(i - 1)], end_a, begin_b);
+      e.message += detail;
     }
   } else if (status.error() == Error::TooFewWaypoints || status.error() == Error::CapacityExceeded) {
     e.message += " (file has " + std::to_string(file.waypoints.size()) + " waypoints)";
