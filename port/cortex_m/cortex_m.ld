@@ -9,9 +9,6 @@ MEMORY
 ENTRY(Reset_Handler)
 EXTERN(spb_vector_table)
 
-/* Heap trap: newlib's malloc needs _sbrk and no library here defines it, so any heap use
-   (malloc, operator new, exceptions) fails the link naming this symbol. */
-PROVIDE(_sbrk = spb_heap_is_forbidden_in_firmware);
 
 __stack_size__ = 64K;
 
@@ -24,6 +21,14 @@ SECTIONS
     *(.rodata .rodata.*)
     . = ALIGN(4);
   } > CODE
+
+  /* Heap trap (src/heap_trap.cpp): the only _sbrk lives here and must be garbage-collected,
+     so any reachable malloc, operator new or exception fails the link. */
+  .spb_heap_trap :
+  {
+    *(.spb_heap_trap)
+  } > CODE
+  ASSERT(SIZEOF(.spb_heap_trap) == 0, "spb firmware: heap use (malloc, operator new or an exception) is reachable; see the map file")
 
   .ARM.exidx :
   {

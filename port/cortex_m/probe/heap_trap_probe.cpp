@@ -1,13 +1,8 @@
-// Must fail to link: proves the heap trap of cortex_m.ld. tests/cross builds it and expects
-// the link error naming spb_heap_is_forbidden_in_firmware.
-#include <cstdlib>
-#include <new>
+// Must fail to link: newlib's printf of a float needs its allocator, so the link-time heap
+// trap (src/heap_trap.cpp, cortex_m.ld) fires. tests/cross builds it and expects that error.
+#include <cstdio>
 
 int main() {
-  void* p = std::malloc(16);
-  int* q = new int(3);
-  const int r = (p != nullptr ? 1 : 0) + *q;
-  delete q;
-  std::free(p);
-  return r;
+  char text[32];
+  return std::snprintf(text, sizeof text, "%f", 1.5) > 0 ? 0 : 1;
 }
