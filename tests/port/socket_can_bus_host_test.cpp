@@ -14,6 +14,7 @@
 
 #include "spb/port/linux/can_wire.hpp"
 #include "spb/port/linux/socket_can_bus.hpp"
+#include "hil/random_can_frame.hpp"
 
 namespace {
 
@@ -24,37 +25,8 @@ using spb::hal::CanFrame;
 using spb::hal::Nanoseconds;
 namespace lx = spb::port::linux_;
 namespace wire = spb::port::linux_::wire;
-
-constexpr std::array<std::uint8_t, 16> kFdLengths{0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64};
-
-CanFrame random_frame(std::mt19937& rng, bool allow_fd) {
-  CanFrame f;
-  const bool extended = rng() % 2 == 0;
-  f.id = static_cast<std::uint32_t>(rng()) & (extended ? wire::kEffMask : wire::kSffMask);
-  f.flags = extended ? CanFrame::kExtended : std::uint8_t{0};
-  if (allow_fd && rng() % 3 == 0) {
-    f.flags |= CanFrame::kFd;
-    if (rng() % 2 == 0) {
-      f.flags |= CanFrame::kBrs;
-    }
-    f.len = kFdLengths[rng() % kFdLengths.size()];
-  } else {
-    if (rng() % 5 == 0) {
-      f.flags |= CanFrame::kRtr;
-    }
-    f.len = static_cast<std::uint8_t>(rng() % 9);
-  }
-  if (!f.rtr()) {
-    for (std::size_t i = 0; i < f.len; ++i) {
-      f.data[i] = static_cast<std::uint8_t>(rng());
-    }
-  }
-  return f;
-}
-
-bool same_frame(const CanFrame& a, const CanFrame& b) {
-  return a.id == b.id && a.flags == b.flags && a.len == b.len && a.data == b.data;
-}
+using spb::test::random_frame;
+using spb::test::same_frame;
 
 CanFrame error_frame(std::uint32_t classes, std::uint8_t controller = 0, std::uint8_t tx = 0,
                      std::uint8_t rx = 0) {

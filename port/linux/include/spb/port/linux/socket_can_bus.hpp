@@ -53,6 +53,8 @@ class SocketCanBus final : public hal::CanBus {
   /// Closes the socket; pending frames are dropped and counted. Safe when not open.
   void close() noexcept;
   [[nodiscard]] bool is_open() const noexcept { return fd_ >= 0; }
+  /// The socket descriptor, for poll()/epoll outside the real-time loop; -1 when closed.
+  [[nodiscard]] int native_handle() const noexcept { return fd_; }
 
   /// Writes frames held back by a full transmit queue, oldest first, dropping those older
   /// than stale_after. Called by send() too; call it once per cycle when not sending.

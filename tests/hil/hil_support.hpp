@@ -1,0 +1,92 @@
+#pragma once
+// Helpers for the hil tests: a plain CAN_RAW peer socket (to inject any frame, error frames
+// included), waiting for frames with a stall guard, and skipping when an interface is absent.
+
+#include <linux/can.h>
+#include <linux/can/error.h>
+#include <linux/can/raw.h>
+#include <net/if.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdint>
+#include <cstring>
+#include <string>
+
+#include "spb/port/linux/socket_can_bus.hpp"
+
+namespace spb::test {
+
+/// True when the network interface exists.
+inline bool has_interface(const char* name) { return if_nametoindex(name) != 0; }
+
+/// A blocking CAN_RAW socket bound to `name`, CAN FD enabled, no filters changed; -1 on error.
+inline int open_raw_peer(const char* name) {
+  const int s = socket(PF_CAN, SOCK_RAW, CAN_RAW);
+  if (s < 0) {
+    return -1;
+  }
+  const int on = 1;
+  setsockopt(s, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &on, sizeof on);
+  sockaddr_can addr{};
+  addr.can_family = AF_CAN;
+  addr.can_ifindex = static_cast<int>(if_nametoindex(name));
+  if (bind(s, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
+    close(s);
+    return -1;
+  }
+  return s;
+}
+
+/// Sends a classic frame with a raw can_id (flags included) from a peer socket.
+inline bool raw_send(int s, std::uint32_t can_id, std::uint8_t len, const std::uint8_t* data) {
+  can_frame f{};
+  f.can_id = can_id;
+  f.len = len;
+  if (data != nullptr) {
+    std::memcpy(f.data, data, len);
+  }
+  return write(s, &f, sizeof f) == static_cast<ssize_t>(sizeof f);
+}
+
+/// Injects an error frame (CAN_ERR_FLAG | classes) with controller byte and counters.
+inline bool inject_error(int s, std::uint32_t classes, std::uint8_t controller = 0,
+                         std::uint8_t tx = 0, std::uint8_t rx = 0) {
+  const std::uint8_t data[8] = {0, controller, 0, 0, 0, 0, tx, rx};
+  return raw_send(s, CAN_ERR_FLAG | classes, 8, data);
+}
+
+/// Receives one frame, waiting on the socket up to `guard` (a stall guard, not a timing
+/// check): true with `frame`, false when nothing came. Receive errors are returned in `error`.
+inline bool receive_within(port::linux_::SocketCanBus& bus, hal::CanFrame& frame,
+                           Status* error = nullptr,
+                           std::chrono::milliseconds guard = std::chrono::milliseconds(3000)) {
+  const auto deadline = std::chrono::steady_clock::now() + guard;
+  for (;;) {
+    hal::CanBus& port = bus;
+    const auto r = port.receive(frame);
+    if (!r.ok()) {
+      if (error != nullptr) {
+        *error = r.status();
+      }
+      return false;
+    }
+    if (r.value()) {
+      return true;
+    }
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0) {
+      return false;
+    }
+    pollfd p{bus.native_handle(), POLLIN, 0};
+    poll(&p, 1, static_cast<int>(left.count() < 100 ? left.count() : 100));
+  }
+}
+
+/// Runs a shell command (VM setup such as 'ip link add'); true when it exits 0.
+inline bool shell(const std::string& command) { return std::system(command.c_str()) == 0; }
+
+}  // namespace spb::test
