@@ -1,0 +1,153 @@
+// spb control rows for the LWA4: forward kinematics, Jacobian, the damped pseudo-inverse of
+// eq. 32 and the full control step (trajectory sample + WorkspaceController::step: FK,
+// Jacobian, pseudo-inverse, null-space term, velocity and position limits), double and float.
+#include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "harness.hpp"
+#include "scenario.hpp"
+#include "spb/damped_pseudo_inverse.hpp"
+#include "spb/lwa4d.hpp"
+#include "spb/trajectory.hpp"
+#include "spb/workspace_controller.hpp"
+
+namespace spb::bench {
+namespace {
+
+template <class Scalar>
+using Joints = Eigen::Matrix<Scalar, kLwa4dDofs, 1>;
+
+template <class Scalar>
+std::vector<Joints<Scalar>> joint_inputs() {
+  std::vector<Joints<Scalar>> q;
+  for (const ControlInput& c : control_inputs()) q.push_back(c.q.cast<Scalar>());
+  return q;
+}
+
+template <class Scalar>
+std::unique_ptr<Runner> make_fk() {
+  struct State {
+    Chain<kLwa4dDofs, Scalar> chain = lwa4d_chain<Scalar>();
+    std::vector<Joints<Scalar>> q = joint_inputs<Scalar>();
+    std::size_t i = 0;
+  };
+  auto s = std::make_shared<State>();
+  auto eval = [s] {
+    const Joints<Scalar>& q = s->q[s->i];
+    s->i = s->i + 1 == s->q.size() ? 0 : s->i + 1;
+    return s->chain.forward_kinematics(q);
+  };
+  auto verify = [](const Pose<Scalar>& p) {
+    return p.x.allFinite() && std::abs(p.q.norm() - Scalar(1)) < Scalar(1e-5)
+               ? std::string()
+               : std::string("bad FK pose");
+  };
+  return make_runner(eval, verify);
+}
+
+template <class Scalar>
+std::unique_ptr<Runner> make_jacobian() {
+  struct State {
+    Chain<kLwa4dDofs, Scalar> chain = lwa4d_chain<Scalar>();
+    std::vector<ControlInput> in = control_inputs();
+    std::vector<Joints<Scalar>> q = joint_inputs<Scalar>();
+    std::size_t i = 0;
+    std::size_t last = 0;
+  };
+  auto s = std::make_shared<State>();
+  auto eval = [s] {
+    s->last = s->i;
+    s->i = s->i + 1 == s->q.size() ? 0 : s->i + 1;
+    return s->chain.jacobian(s->q[s->last]);
+  };
+  auto verify = [s](const Eigen::Matrix<Scalar, 6, kLwa4dDofs>& j) {
+    const double error = (j.template cast<double>() - lwa4_jacobian(s->in[s->last].q)).norm();
+    return error < (sizeof(Scalar) == 4 ? 1e-5 : 1e-12)
+               ? std::string()
+               : std::string("Jacobian differs from the DH reference by ") + std::to_string(error);
+  };
+  return make_runner(eval, verify);
+}
+
+template <class Scalar>
+std::unique_ptr<Runner> make_pinv() {
+  struct State {
+    std::vector<Eigen::Matrix<Scalar, 6, kLwa4dDofs>> j;
+    DampedPseudoInverse<kLwa4dDofs, Scalar> pinv;
+    std::size_t i = 0;
+    std::size_t last = 0;
+  };
+  auto s = std::make_shared<State>();
+  for (const ControlInput& c : control_inputs()) s->j.push_back(lwa4_jacobian(c.q).cast<Scalar>());
+  auto eval = [s] {
+    s->last = s->i;
+    s->i = s->i + 1 == s->j.size() ? 0 : s->i + 1;
+    return s->pinv.compute(s->j[s->last], static_cast<Scalar>(kSMin)).ok();
+  };
+  auto verify = [s](bool ok) {
+    if (!ok) return std::string("DampedPseudoInverse::compute failed");
+    const Eigen::Matrix<Scalar, 6, kLwa4dDofs>& j = s->j[s->last];
+    const Eigen::Matrix<Scalar, kLwa4dDofs, 6>& p = s->pinv.matrix();
+    const Scalar tolerance = sizeof(Scalar) == 4 ? Scalar(1e-3) : Scalar(1e-9);
+    if (!s->pinv.damped() && (j * p * j - j).norm() > tolerance * (Scalar(1) + j.norm()))
+      return std::string("undamped pseudo-inverse fails J J+ J = J");
+    if (!p.allFinite() || (p * j * p - p).norm() > tolerance * (Scalar(1) + p.norm()))
+      return std::string("pseudo-inverse fails J+ J J+ = J+");
+    return std::string();
+  };
+  return make_runner(eval, verify);
+}
+
+template <class Scalar>
+std::unique_ptr<Runner> make_step() {
+  using Controller = WorkspaceController<kLwa4dDofs, Scalar>;
+  struct State {
+    Chain<kLwa4dDofs, Scalar> chain = lwa4d_chain<Scalar>();
+    Controller controller{chain};
+    Trajectory<kDefaultTrajectoryCapacity, Scalar> trajectory;
+    TrajectoryCursor cursor;
+    std::vector<Joints<Scalar>> q = joint_inputs<Scalar>();
+    std::vector<Scalar> t;
+    typename Controller::Command command;
+    std::size_t i = 0;
+  };
+  auto s = std::make_shared<State>();
+  (void)s->trajectory.generate(waypoints_of<Scalar>(evaluation_path()));
+  (void)s->controller.configure(typename Controller::Config{}, lwa4d_limits<Scalar>(),
+                                lwa4d_nominal<Scalar>());
+  for (double t : spread(s->trajectory.start_time(), s->trajectory.end_time()))
+    s->t.push_back(static_cast<Scalar>(t));
+  auto eval = [s] {
+    const std::size_t i = s->i;
+    s->i = s->i + 1 == s->t.size() ? 0 : s->i + 1;
+    if (i == 0) s->cursor = TrajectoryCursor{};
+    const Sample<Scalar> ref = s->trajectory.template evaluate<Eval::Velocity>(s->t[i], s->cursor);
+    return s->controller.step(ref, s->q[i], s->command).ok();
+  };
+  auto verify = [s](bool ok) {
+    if (s->trajectory.size() == 0) return std::string("trajectory generation failed");
+    if (!ok) return std::string("WorkspaceController::step failed");
+    return s->command.velocity.allFinite() ? std::string() : std::string("non-finite command");
+  };
+  return make_runner(eval, verify);
+}
+
+}  // namespace
+
+void add_spb_control_cases(std::vector<Case>& cases) {
+  const auto row = [&](std::string id, std::string label, std::string peer, auto make) {
+    cases.push_back({std::move(id), Section::Control, std::move(label), std::move(peer), true,
+                     kPeriod, "", 0, make});
+  };
+  row("spb.fk.d", "spb forward kinematics, double", "kdl.fk", make_fk<double>);
+  row("spb.jacobian.d", "spb Jacobian, double", "kdl.jacobian", make_jacobian<double>);
+  row("spb.pinv.d", "spb damped pseudo-inverse (eq. 32), double", "eigen.svd_pinv", make_pinv<double>);
+  row("spb.pinv.f", "spb damped pseudo-inverse (eq. 32), float", "spb.pinv.d", make_pinv<float>);
+  row("spb.step.d", "spb full control step (sample + FK + J + J+ + null space + limits), double",
+      "kdl.step", make_step<double>);
+  row("spb.step.f", "spb full control step, float", "spb.step.d", make_step<float>);
+}
+
+}  // namespace spb::bench
