@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <limits>
 #include <memory>
 #include <random>
 
@@ -14,6 +15,7 @@
 #include "spb/hal/canopen/sdo_client.hpp"
 #include "spb/port/sim/in_process_can_bus.hpp"
 #include "spb/port/sim/virtual_prl_arm.hpp"
+#include "support/alloc_counter.hpp"
 
 namespace {
 
@@ -451,6 +453,61 @@ TEST(VirtualPrlArm, SdoClientReadsTheDeviceNameSegmented) {
   }
   ASSERT_EQ(sdo.state(), co::SdoClient::State::Done);
   EXPECT_EQ(std::string(reinterpret_cast<const char*>(sdo.data()), sdo.size()), "Schunk PRL+ virtual drive");
+}
+
+TEST(VirtualPrlArm, CyclicExchangeDoesNotAllocate) {
+  Rig rig;
+  ASSERT_TRUE(rig.enable_and_wait());
+  ASSERT_TRUE(rig.drives->command_velocity(moving_command()).ok());
+  const spb::test::AllocationCounter counter;
+  for (int i = 0; i < 2000; ++i) {
+    rig.now += kControlPeriod;
+    rig.net->set_now(rig.now);
+    (void)rig.drives->update(rig.now);
+    const auto m = rig.drives->read();
+    if (m.valid) (void)rig.drives->command_velocity(moving_command() * 0.5);
+    rig.arm->update(rig.now);
+  }
+  EXPECT_EQ(counter.count(), 0U);
+  EXPECT_EQ(rig.drives->status().state, DriveState::Enabled);
+}
+
+TEST(VirtualPrlArm, FloatScalarDrivesWork) {
+  auto net = std::make_unique<InProcessCanBus>();
+  auto arm = std::make_unique<VirtualPrlArm>(net->endpoint(1), spb::port::sim::VirtualPrlConfig{});
+  auto drives = std::make_unique<co::CanopenDrives<kDofs, float>>(net->endpoint(0), lwa4_config());
+  Nanoseconds now{0};
+  arm->power_on(now);
+  ASSERT_TRUE(drives->enable().ok());
+  for (int i = 0; i < 1500 && drives->status().state != DriveState::Enabled; ++i) {
+    now += kControlPeriod;
+    (void)drives->update(now);
+    arm->update(now);
+  }
+  ASSERT_EQ(drives->status().state, DriveState::Enabled);
+  Eigen::Matrix<float, kDofs, 1> v = Eigen::Matrix<float, kDofs, 1>::Constant(0.25F);
+  ASSERT_TRUE(drives->command_velocity(v).ok());
+  v(3) = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_EQ(drives->command_velocity(v), spb::Status(spb::Error::NonFinite, 3));
+  for (int i = 0; i < 100; ++i) {
+    now += kControlPeriod;
+    (void)drives->update(now);
+    arm->update(now);
+  }
+  EXPECT_NEAR(drives->read().velocity(0), 0.25F, 1e-4F);
+}
+
+TEST(VirtualPrlArm, OverloadedConfigurationIsRefusedEverywhere) {
+  auto c = lwa4_config();
+  c.exchange_period = 1ms;  // 7 nodes at 1 kHz: ~190 % worst-case load
+  Rig rig(c);
+  EXPECT_EQ(rig.drives->configuration_status().error(), spb::Error::CapacityExceeded);
+  EXPECT_EQ(rig.drives->enable().error(), spb::Error::CapacityExceeded);
+  EXPECT_EQ(rig.drives->update(rig.now).error(), spb::Error::CapacityExceeded);
+  EXPECT_EQ(rig.drives->command_velocity(moving_command()).error(), spb::Error::CapacityExceeded);
+  EXPECT_FALSE(rig.drives->read().valid);
+  rig.step(10ms);
+  EXPECT_EQ(rig.net->log_size(), 7U);  // only the drives' boot-up messages: the master sent nothing
 }
 
 }  // namespace
