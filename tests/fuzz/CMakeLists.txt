@@ -1,0 +1,49 @@
+# libFuzzer targets, built with clang (the main build may be g++) by a custom command, run for
+# SPB_FUZZ_SECONDS (default 5) in ctest under the label "fuzz". Without clang or libFuzzer
+# (Debian: clang, libclang-rt-dev) the test reports itself skipped and says why.
+set(SPB_FUZZ_SECONDS 5 CACHE STRING "Seconds each fuzz target runs in ctest")
+find_program(SPB_FUZZ_CLANGXX NAMES clang++ clang++-16 clang++-15 clang++-14)
+
+set(fuzz_flags -std=c++20 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
+  -fno-exceptions -fno-rtti)
+set(fuzz_ok FALSE)
+if(SPB_FUZZ_CLANGXX)
+  set(probe ${CMAKE_CURRENT_BINARY_DIR}/probe)
+  file(WRITE ${probe}.cpp "#include <cstddef>\n#include <cstdint>\nextern \"C\" int LLVMFuzzerTestOneInput(const std::uint8_t*, std::size_t) { return 0; }\n")
+  execute_process(COMMAND ${SPB_FUZZ_CLANGXX} -fsanitize=fuzzer,address ${probe}.cpp -o ${probe}
+    RESULT_VARIABLE probe_result OUTPUT_QUIET ERROR_QUIET)
+  if(probe_result EQUAL 0)
+    set(fuzz_ok TRUE)
+  else()
+    set(fuzz_why "clang cannot link -fsanitize=fuzzer (install libclang-rt-dev)")
+  endif()
+else()
+  set(fuzz_why "no clang++ found (install clang and libclang-rt-dev)")
+endif()
+
+# spb_add_fuzz(name source library-sources...)
+function(spb_add_fuzz name source)
+  if(NOT fuzz_ok)
+    add_test(NAME fuzz_${name} COMMAND ${CMAKE_COMMAND} -E echo "fuzz_${name} skipped: ${fuzz_why}")
+    set_tests_properties(fuzz_${name} PROPERTIES LABELS fuzz SKIP_REGULAR_EXPRESSION "skipped")
+    return()
+  endif()
+  set(sources ${CMAKE_CURRENT_SOURCE_DIR}/${source})
+  foreach(s ${ARGN})
+    list(APPEND sources ${PROJECT_SOURCE_DIR}/${s})
+  endforeach()
+  set(binary ${CMAKE_CURRENT_BINARY_DIR}/${name})
+  add_custom_command(OUTPUT ${binary}
+    COMMAND ${SPB_FUZZ_CLANGXX} ${fuzz_flags} -I${PROJECT_SOURCE_DIR}/core/include
+      -I${PROJECT_SOURCE_DIR}/hal/include -I${PROJECT_SOURCE_DIR}/port/linux/include
+      ${sources} -o ${binary}
+    DEPENDS ${sources} ${PROJECT_SOURCE_DIR}/port/linux/include/spb/port/linux/can_wire.hpp
+      ${PROJECT_SOURCE_DIR}/hal/include/spb/hal/can_bus.hpp
+    COMMENT "Building fuzz target ${name} with clang" VERBATIM)
+  add_custom_target(${name} ALL DEPENDS ${binary})
+  add_test(NAME fuzz_${name} COMMAND ${binary} -max_total_time=${SPB_FUZZ_SECONDS} -seed=1
+    -max_len=512 -print_final_stats=1)
+  set_tests_properties(fuzz_${name} PROPERTIES LABELS fuzz TIMEOUT 120)
+endfunction()
+
+spb_add_fuzz(can_wire_fuzz can_wire_fuzz.cpp port/linux/src/can_wire.cpp)
