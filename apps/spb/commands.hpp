@@ -6,5 +6,6 @@
 namespace spb::app {
 
 int plan_main(int argc, char** argv);
+int virtual_arm_main(int argc, char** argv);
 
 }  // namespace spb::app

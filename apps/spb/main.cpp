@@ -13,6 +13,7 @@ struct Command {
 
 constexpr Command kCommands[] = {
     {"plan", spb::app::plan_main, "sample a waypoint file into a trajectory CSV"},
+    {"virtual-arm", spb::app::virtual_arm_main, "PRL+-like CiA 402 drives on a CAN interface, with fault injection"},
 };
 
 void usage(std::FILE* out) {
