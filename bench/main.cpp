@@ -22,20 +22,41 @@
 
 #include "alloc_counter.hpp"
 #include "harness.hpp"
+#include "scenario.hpp"
 
 namespace spb::bench {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
+/// The cost of the harness itself: cycling through 1000 prepared inputs and keeping the
+/// result, with no work; included in every other row's figures.
+std::unique_ptr<Runner> make_overhead() {
+  struct State {
+    std::vector<double> t = spread(0.0, 1.0);
+    std::size_t i = 0;
+  };
+  auto eval = [s = State{}]() mutable {
+    const double t = s.t[s.i];
+    s.i = s.i + 1 == s.t.size() ? 0 : s.i + 1;
+    return t;
+  };
+  auto verify = [](double t) { return t > 0.0 && t < 1.0 ? std::string() : std::string("bad input"); };
+  return make_runner(eval, verify);
+}
+
+/// Every row: spb's first, then the peers, each section in display order.
 std::vector<Case> all_cases() {
   std::vector<Case> cases;
+  cases.push_back({"harness.overhead", Section::Evaluation,
+                   "harness overhead (next input, keep result; included in every row)", "", true,
+                   kPeriod, "", 0, make_overhead});
   add_spb_trajectory_cases(cases);
+  add_spb_control_cases(cases);
   add_peer_eigen_cases(cases);
 #ifdef SPB_BENCH_HAVE_KDL
   add_peer_kdl_cases(cases);
 #endif
-  add_spb_control_cases(cases);
   std::stable_sort(cases.begin(), cases.end(),
                    [](const Case& a, const Case& b) { return a.section < b.section; });
   return cases;

@@ -1,4 +1,4 @@
-// Eigen peers (and the harness overhead row): Quaterniond::slerp (the textbook orientation interpolation) and the damped
+// Eigen peers: Quaterniond::slerp (the textbook orientation interpolation) and the damped
 // pseudo-inverse of eq. 32 through JacobiSVD (the textbook baseline for spb's, which avoids the
 // SVD). Both rows use the same damping threshold and the same Jacobians.
 #include <Eigen/SVD>
@@ -63,28 +63,9 @@ std::unique_ptr<Runner> make_svd_pinv() {
   return make_runner(eval, verify);
 }
 
-/// The cost of the harness itself: cycling through 1000 prepared inputs and keeping the
-/// result, with no work; included in every other row's figures.
-std::unique_ptr<Runner> make_overhead() {
-  struct State {
-    std::vector<double> t = spread(0.0, 1.0);
-    std::size_t i = 0;
-  };
-  auto eval = [s = State{}]() mutable {
-    const double t = s.t[s.i];
-    s.i = s.i + 1 == s.t.size() ? 0 : s.i + 1;
-    return t;
-  };
-  auto verify = [](double t) { return t > 0.0 && t < 1.0 ? std::string() : std::string("bad input"); };
-  return make_runner(eval, verify);
-}
-
 }  // namespace
 
 void add_peer_eigen_cases(std::vector<Case>& cases) {
-  cases.push_back({"harness.overhead", Section::Evaluation,
-                   "harness overhead (next input, keep result; in every row)", "", true, kPeriod,
-                   "", 0, make_overhead});
   cases.push_back({"eigen.slerp", Section::Evaluation, "peer: Eigen Quaterniond::slerp", "",
                    false, kPeriod, "", 0, make_slerp});
   cases.push_back({"eigen.svd_pinv", Section::Control,

@@ -147,23 +147,25 @@ inline std::vector<ControlInput> control_inputs(std::size_t count = kPeriod) {
   return in;
 }
 
-/// Geometric Jacobian (rows v then omega, world frame) of the standard-DH LWA4 at q: the input
-/// of the peer pseudo-inverse rows (prepared once, never measured).
+/// Frames 0..7 of the standard-DH LWA4 at q (frame 0 = world, frame 7 = tool flange): the
+/// reference the spb and KDL rows are checked against (prepared once, never measured).
+inline std::array<Eigen::Isometry3d, 8> lwa4_frames(const Eigen::Matrix<double, 7, 1>& q) {
+  std::array<Eigen::Isometry3d, 8> frame;
+  frame[0] = Eigen::Isometry3d::Identity();
+  for (std::size_t i = 0; i < 7; ++i)
+    frame[i + 1] = frame[i] * Eigen::AngleAxisd(q[static_cast<Eigen::Index>(i)], Eigen::Vector3d::UnitZ()) *
+                   Eigen::Translation3d(0, 0, kLwa4D[i]) *
+                   Eigen::AngleAxisd(kLwa4Alpha[i], Eigen::Vector3d::UnitX());
+  return frame;
+}
+
+/// Geometric Jacobian (rows v then omega, world frame) of the LWA4 tool flange at q.
 inline Eigen::Matrix<double, 6, 7> lwa4_jacobian(const Eigen::Matrix<double, 7, 1>& q) {
-  std::array<Eigen::Vector3d, 8> origin;
-  std::array<Eigen::Vector3d, 8> axis;
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  for (int i = 0; i < 7; ++i) {
-    origin[static_cast<std::size_t>(i)] = T.translation();
-    axis[static_cast<std::size_t>(i)] = T.linear().col(2);
-    T = T * Eigen::AngleAxisd(q[i], Eigen::Vector3d::UnitZ()) *
-        Eigen::Translation3d(0, 0, kLwa4D[static_cast<std::size_t>(i)]) *
-        Eigen::AngleAxisd(kLwa4Alpha[static_cast<std::size_t>(i)], Eigen::Vector3d::UnitX());
-  }
+  const std::array<Eigen::Isometry3d, 8> frame = lwa4_frames(q);
   Eigen::Matrix<double, 6, 7> J;
-  for (int i = 0; i < 7; ++i) {
-    const Eigen::Vector3d& z = axis[static_cast<std::size_t>(i)];
-    J.col(i) << z.cross(T.translation() - origin[static_cast<std::size_t>(i)]), z;
+  for (std::size_t i = 0; i < 7; ++i) {
+    const Eigen::Vector3d z = frame[i].linear().col(2);
+    J.col(static_cast<Eigen::Index>(i)) << z.cross(frame[7].translation() - frame[i].translation()), z;
   }
   return J;
 }

@@ -30,19 +30,24 @@ template <class Scalar>
 std::unique_ptr<Runner> make_fk() {
   struct State {
     Chain<kLwa4dDofs, Scalar> chain = lwa4d_chain<Scalar>();
+    std::vector<ControlInput> in = control_inputs();
     std::vector<Joints<Scalar>> q = joint_inputs<Scalar>();
     std::size_t i = 0;
+    std::size_t last = 0;
   };
   auto s = std::make_shared<State>();
   auto eval = [s] {
-    const Joints<Scalar>& q = s->q[s->i];
+    s->last = s->i;
     s->i = s->i + 1 == s->q.size() ? 0 : s->i + 1;
-    return s->chain.forward_kinematics(q);
+    return s->chain.forward_kinematics(s->q[s->last]);
   };
-  auto verify = [](const Pose<Scalar>& p) {
-    return p.x.allFinite() && std::abs(p.q.norm() - Scalar(1)) < Scalar(1e-5)
+  auto verify = [s](const Pose<Scalar>& p) {
+    const Eigen::Isometry3d tool = lwa4_frames(s->in[s->last].q)[7];
+    const double error = (p.x.template cast<double>() - tool.translation()).norm() +
+                         p.q.template cast<double>().angularDistance(Eigen::Quaterniond(tool.linear()));
+    return error < (sizeof(Scalar) == 4 ? 1e-5 : 1e-12)
                ? std::string()
-               : std::string("bad FK pose");
+               : std::string("FK differs from the DH reference by ") + std::to_string(error);
   };
   return make_runner(eval, verify);
 }
