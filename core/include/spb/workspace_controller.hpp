@@ -10,8 +10,8 @@
 //
 //   e = [x - x_r;  rotation_vector(q (x) q_r*)]     (m; rad, world frame)
 //
-// where rotation_vector(p) = angle * axis of p taken with p.w >= 0 (the shortest rotation),
-// i.e. 2 ln(q (x) q_r*), not the paper's half angle. For small errors e' = [v - v_r;
+// where rotation_vector (quaternion.hpp) is angle * axis of the shortest rotation, i.e.
+// 2 ln(q (x) q_r*), not the paper's half angle ln(q (x) q_r*). For small errors e' = [v - v_r;
 // omega - omega_r], so the single gain k_x (1/s) gives the same time constant to the
 // translation and the rotation error.
 //
@@ -27,30 +27,14 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstdint>
-#include <limits>
 
 #include "spb/chain.hpp"
 #include "spb/damped_pseudo_inverse.hpp"
+#include "spb/quaternion.hpp"
 #include "spb/result.hpp"
 #include "spb/trajectory.hpp"
 
 namespace spb {
-
-/// Rotation vector (angle * axis, rad) of unit quaternion p, shortest rotation (p and -p
-/// give the same result); exact near zero angle. Real-time safe.
-template <class Scalar>
-[[nodiscard]] Eigen::Matrix<Scalar, 3, 1> rotation_vector(const Eigen::Quaternion<Scalar>& p) noexcept {
-  using std::atan2;
-  using std::sqrt;
-  const Scalar sign = p.w() < Scalar(0) ? Scalar(-1) : Scalar(1);
-  const Eigen::Matrix<Scalar, 3, 1> v = sign * p.vec();
-  const Scalar w = sign * p.w();
-  const Scalar n = v.norm();
-  if (n < sqrt(std::numeric_limits<Scalar>::epsilon())) {
-    return (Scalar(2) / w) * (Scalar(1) - n * n / (Scalar(3) * w * w)) * v;
-  }
-  return (Scalar(2) * atan2(n, w) / n) * v;
-}
 
 /// Gains and limits of WorkspaceController; the defaults are valid and suit the LWA4D at 1 kHz.
 template <class Scalar>
@@ -88,11 +72,10 @@ class WorkspaceController {
     bool damped = false;                ///< J had a singular value below s_min
   };
 
-  /// Controller for `chain` with default Config, the given limits and nominal phi0 = 0.
-  /// Call configure() to set real values; step() fails with InvalidArgument until the
-  /// configuration given to the constructor or to configure() is valid.
+  /// Controller for `chain` with the default Config, default JointLimits (+-3 rad, 1 rad/s)
+  /// and phi0 = 0; call configure() with the arm's real limits and nominal configuration.
   explicit WorkspaceController(const Chain<Dofs, Scalar>& chain) noexcept : chain_(chain) {
-    configured_ = configure(Config{}, Limits{}, JointVector::Zero()).ok();
+    static_cast<void>(configure(Config{}, Limits{}, JointVector::Zero()));
   }
 
   /// Sets gains, joint limits and the null-space target phi0 (rad). Errors: NonFinite,
@@ -118,7 +101,6 @@ class WorkspaceController {
     config_ = config;
     limits_ = limits;
     nominal_ = nominal;
-    configured_ = true;
     return Status();
   }
 
@@ -128,11 +110,10 @@ class WorkspaceController {
 
   /// One control step: reference `ref` (pose, v, omega; world) and measured joint angles
   /// `phi` (rad) give `out` (see Command). Errors: NonFinite (a NaN/inf in ref or phi or in
-  /// the result; out.velocity is then zero), NotUnitQuaternion (|ref.q| off 1 by > 1e-3),
-  /// InvalidArgument (not configured). Real-time safe, no heap.
+  /// the result; out.velocity is then zero), NotUnitQuaternion (|ref.q| off 1 by > 1e-3;
+  /// zero command). Real-time safe, no heap.
   Status step(const Sample<Scalar>& ref, const JointVector& phi, Command& out) noexcept {
     out = Command{};
-    if (!configured_) return Status(Error::InvalidArgument);
     if (!phi.allFinite() || !ref.x.allFinite() || !ref.q.coeffs().allFinite() ||
         !ref.v.allFinite() || !ref.omega.allFinite()) {
       return Status(Error::NonFinite);
@@ -196,7 +177,6 @@ class WorkspaceController {
   Config config_{};
   Limits limits_{};
   JointVector nominal_ = JointVector::Zero();
-  bool configured_ = false;
 };
 
 /// The LWA4D (7 joints) instantiations are compiled once in core/src/control.cpp.
