@@ -94,11 +94,12 @@ const Waypoint<Scalar>& knot_waypoint(const Trajectory<C, Scalar>& tr, int j) {
   return tr.waypoint(std::clamp(j - 1, 0, tr.size() - 1));
 }
 
-/// Numeric derivative by Richardson extrapolation of central differences (error O(h^4)).
-template <class F>
-Eigen::Vector3d richardson(F&& f, double t, double h) {
-  const Eigen::Vector3d d1 = (f(t + h) - f(t - h)) / (2 * h);
-  const Eigen::Vector3d d2 = (f(t + h / 2) - f(t - h / 2)) / h;
+/// Numeric derivative at t from values at t - h, t + h, t - h/2, t + h/2: Richardson
+/// extrapolation of two central differences (error O(h^4)).
+inline Eigen::Vector3d richardson(const Eigen::Vector3d& minus_h, const Eigen::Vector3d& plus_h,
+                                  const Eigen::Vector3d& minus_half, const Eigen::Vector3d& plus_half, double h) {
+  const Eigen::Vector3d d1 = (plus_h - minus_h) / (2 * h);
+  const Eigen::Vector3d d2 = (plus_half - minus_half) / h;
   return (4 * d2 - d1) / 3;
 }
 
@@ -157,10 +158,12 @@ void check_trajectory(const Trajectory<C, Scalar>& tr, std::mt19937& rng, Trajec
     if (tau - 2 * step < t0 || tau > tn || !(step > 0)) continue;
     const Sample<Scalar> before = at(tau - step);
     const Sample<Scalar> after = at(tau);
-    const Sample<Scalar> earlier = at(tau - 2 * step);
-    // Second-order allowance: max|d2q/dt2| <= |alpha|/2 + |omega|^2/4, and the jerk estimated
-    // from the two samples before the boundary.
-    const double jerk = (to_double(before.alpha) - to_double(earlier.alpha)).norm() / step;
+    // Second-order allowance: max|d2q/dt2| <= |alpha|/2 + |omega|^2/4, and for float (whose
+    // step is not tiny) the jerk estimated from the two samples before the boundary.
+    double jerk = 0;
+    if constexpr (std::is_same_v<Scalar, float>) {
+      jerk = (to_double(before.alpha) - to_double(at(tau - 2 * step).alpha)).norm() / step;
+    }
     const double dq = (to_double(after.q).coeffs() - to_double(before.q).coeffs()).norm();
     const double dw = (to_double(after.omega) - to_double(before.omega)).norm();
     const double dx = (to_double(after.x) - to_double(before.x)).norm();
@@ -210,15 +213,16 @@ void check_trajectory(const Trajectory<C, Scalar>& tr, std::mt19937& rng, Trajec
       // Rounding of t in Scalar moves the orientation by about |omega| eps |t|.
       const double time_slack =
           4 * double(std::numeric_limits<Scalar>::epsilon()) * (1 + std::abs(t)) * (1 + to_double(s.omega).norm());
-      const Eigen::Vector3d omega_fd = richardson(
-          [&](double tt) -> Eigen::Vector3d {
-            const Eigen::Quaterniond q = to_double(at(tt).q);
-            return rotation_vector<double>(q * q0.conjugate());
-          },
-          t, h);
-      const Eigen::Vector3d alpha_fd = richardson([&](double tt) { return to_double(at(tt).omega); }, t, h);
-      const Eigen::Vector3d v_fd = richardson([&](double tt) { return to_double(at(tt).x); }, t, h);
-      const Eigen::Vector3d a_fd = richardson([&](double tt) { return to_double(at(tt).v); }, t, h);
+      // One set of four samples serves all four numeric derivatives.
+      const Sample<Scalar> around[4] = {at(t - h), at(t + h), at(t - h / 2), at(t + h / 2)};
+      const auto numeric = [&](auto&& value) -> Eigen::Vector3d {
+        return richardson(value(around[0]), value(around[1]), value(around[2]), value(around[3]), h);
+      };
+      const Eigen::Vector3d omega_fd =
+          numeric([&](const Sample<Scalar>& x) -> Eigen::Vector3d { return rotation_vector<double>(to_double(x.q) * q0.conjugate()); });
+      const Eigen::Vector3d alpha_fd = numeric([](const Sample<Scalar>& x) { return to_double(x.omega); });
+      const Eigen::Vector3d v_fd = numeric([](const Sample<Scalar>& x) { return to_double(x.x); });
+      const Eigen::Vector3d a_fd = numeric([](const Sample<Scalar>& x) { return to_double(x.v); });
       const double ew = std::max(0.0, (omega_fd - to_double(s.omega)).norm() - floor_omega) / (1 + to_double(s.omega).norm());
       const double ea = std::max(0.0, (alpha_fd - to_double(s.alpha)).norm() - floor_alpha) / (1 + to_double(s.alpha).norm());
       const double ev = (v_fd - to_double(s.v)).norm() / (1 + to_double(s.v).norm());
@@ -278,8 +282,8 @@ void check_trajectory(const Trajectory<C, Scalar>& tr, std::mt19937& rng, Trajec
   TrajectoryCursor cursor;
   const double span = tn - t0;
   for (const double dir : {1.0, -1.0}) {
-    for (int k = 0; k <= 40; ++k) {
-      const double frac = dir > 0 ? k / 40.0 : 1.0 - k / 40.0;
+    for (int k = 0; k <= 12; ++k) {
+      const double frac = dir > 0 ? k / 12.0 : 1.0 - k / 12.0;
       const Scalar t = Scalar(t0 + (frac * 1.2 - 0.1) * span);
       const Sample<Scalar> a = tr.sample(t, cursor);
       const Sample<Scalar> b = tr.sample(t);

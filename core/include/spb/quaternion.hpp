@@ -13,6 +13,54 @@
 
 namespace spb {
 
+/// Sine and cosine of one angle.
+template <class Scalar>
+struct SinCos {
+  Scalar sin;  ///< sin(x)
+  Scalar cos;  ///< cos(x)
+};
+
+/// sin(x) and cos(x) together (rad), for the trajectory's per-sample angles. For double and
+/// |x| <= 1e5: one reduction by pi/2 (Cody-Waite, two constants) and Taylor polynomials of
+/// degree 17/16 on [-pi/4, pi/4], within 2 ulp of the libm results and about a third of the
+/// cost of the libm sincos; elsewhere, and for float, the standard functions. Real-time safe.
+template <class Scalar>
+[[nodiscard]] inline SinCos<Scalar> sin_cos(Scalar x) noexcept {
+  if constexpr (std::is_same_v<Scalar, double>) {
+    if (std::abs(x) <= 1e5) {
+      constexpr double kRound = 6755399441055744.0;  // 1.5 * 2^52: adding it rounds to an integer
+      const double k = (x * 0.6366197723675814 + kRound) - kRound;
+      const double r = (x - k * 1.5707963267341256) - k * 6.077100506506192e-11;
+      const double r2 = r * r;
+      const double sin_r =
+          r + r * r2 *
+                  (-0.16666666666666666 +
+                   r2 * (0.008333333333333333 +
+                         r2 * (-0.0001984126984126984 +
+                               r2 * (2.7557319223985893e-06 +
+                                     r2 * (-2.505210838544172e-08 +
+                                           r2 * (1.6059043836821613e-10 +
+                                                 r2 * (-7.647163731819816e-13 + r2 * 2.8114572543455206e-15)))))));
+      const double cos_r =
+          1.0 +
+          r2 * (-0.5 +
+                r2 * (0.041666666666666664 +
+                      r2 * (-0.001388888888888889 +
+                            r2 * (2.48015873015873e-05 +
+                                  r2 * (-2.755731922398589e-07 +
+                                        r2 * (2.08767569878681e-09 +
+                                              r2 * (-1.1470745597729725e-11 + r2 * 4.779477332387385e-14)))))));
+      switch (static_cast<long>(k) & 3) {
+        case 0: return {sin_r, cos_r};
+        case 1: return {cos_r, -sin_r};
+        case 2: return {-sin_r, -cos_r};
+        default: return {-cos_r, sin_r};
+      }
+    }
+  }
+  return {std::sin(x), std::cos(x)};
+}
+
 /// Hamilton product a (x) b. Real-time safe.
 template <class Scalar>
 [[nodiscard]] inline Eigen::Quaternion<Scalar> quat_multiply(const Eigen::Quaternion<Scalar>& a,
@@ -142,67 +190,92 @@ struct SlerpWeights {
   SlerpWeight<Scalar> b;  ///< weight of q2
 };
 
-/// Below this lambda = 1 - cos(theta) = |q1 - q2|^2 / 2 (theta < 0.1415 rad) the slerp weights
-/// use their power series in lambda; the direct sine forms would lose digits to cancellation.
+/// Below this lambda = 1 - cos(theta) = |q1 - q2|^2 / 2 the slerp weights use their power
+/// series in lambda (the closed forms lose digits to cancellation: relative error eps / theta^4
+/// in the second lambda partial); 1e-3 (theta < 0.045 rad) for double, 1e-2 for float. The
+/// switch does not depend on the order, so every order gives bit-identical lower partials.
 template <class Scalar>
-inline constexpr Scalar kSlerpSeriesLambda = Scalar(1e-2);
+inline constexpr Scalar kSlerpSeriesLambda = std::is_same_v<Scalar, float> ? Scalar(1e-2) : Scalar(1e-3);
 
-/// Number of series terms after the first: the truncation error at kSlerpSeriesLambda is below
-/// 1e-19 relative for double (10 terms) and 1e-9 for float (5 terms), second derivatives included.
+/// Number of series terms after the first that slerp_weights_series uses: enough for full
+/// precision up to lambda = 4e-2 (double, truncation below 1e-18 relative) or 1e-2 (float).
 template <class Scalar>
 inline constexpr int kSlerpSeriesTerms = std::is_same_v<Scalar, float> ? 5 : 10;
 
 namespace detail {
 
+// 1 / (k (2k + 1)) for k = 1..10.
+inline constexpr double kSeriesRatio[] = {1.0 / 3,   1.0 / 10,  1.0 / 21,  1.0 / 36,  1.0 / 55,
+                                          1.0 / 78,  1.0 / 105, 1.0 / 136, 1.0 / 171, 1.0 / 210};
+
 template <int kOrder, class Scalar>
-inline SlerpWeight<Scalar> slerp_weight_series(Scalar u, Scalar lambda) noexcept {
+inline SlerpWeights<Scalar> slerp_weights_series_terms(Scalar u, Scalar lambda, int terms) noexcept {
   // sin(u theta)/sin(theta) = sum_k P_k(u) lambda^k with P_0 = u and
-  // P_k = P_(k-1) (k^2 - u^2) / (k (2k + 1)) (a hypergeometric series in lambda).
-  SlerpWeight<Scalar> w;
-  Scalar p = u;
-  Scalar dp = Scalar(1);
-  Scalar ddp = Scalar(0);
+  // P_k = P_(k-1) (k^2 - u^2) / (k (2k + 1)) (a hypergeometric series in lambda). Both weights
+  // at once: b = f(u), a = f(v) with v = 1 - u (so d/du of a is -d/dv).
+  const Scalar v = Scalar(1) - u;
+  SlerpWeights<Scalar> w;
+  Scalar pb = u, dpb = Scalar(1), ddpb = Scalar(0);
+  Scalar pa = v, dpa = Scalar(1), ddpa = Scalar(0);
   Scalar pow_k = Scalar(1);
   Scalar pow_k1 = Scalar(0);
-  w.f = p;
-  if constexpr (kOrder >= 1) w.f_u = dp;
-  for (int k = 1; k <= kSlerpSeriesTerms<Scalar>; ++k) {
+  w.b.f = pb;
+  w.a.f = pa;
+  if constexpr (kOrder >= 1) {
+    w.b.f_u = dpb;
+    w.a.f_u = dpa;
+  }
+  for (int k = 1; k <= terms; ++k) {
     const Scalar ks = static_cast<Scalar>(k);
-    const Scalar inv = Scalar(1) / (ks * (Scalar(2) * ks + Scalar(1)));
-    const Scalar r = (ks * ks - u * u) * inv;
-    const Scalar dr = Scalar(-2) * u * inv;
+    const Scalar inv = static_cast<Scalar>(kSeriesRatio[k - 1]);
+    const Scalar k_sq = ks * ks;
+    const Scalar rb = (k_sq - u * u) * inv;
+    const Scalar ra = (k_sq - v * v) * inv;
     const Scalar ddr = Scalar(-2) * inv;
-    if constexpr (kOrder >= 2) ddp = ddp * r + Scalar(2) * dp * dr + p * ddr;
-    if constexpr (kOrder >= 1) dp = dp * r + p * dr;
-    p = p * r;
+    if constexpr (kOrder >= 2) {
+      ddpb = ddpb * rb + Scalar(2) * dpb * (u * ddr) + pb * ddr;
+      ddpa = ddpa * ra + Scalar(2) * dpa * (v * ddr) + pa * ddr;
+    }
+    if constexpr (kOrder >= 1) {
+      dpb = dpb * rb + pb * (u * ddr);
+      dpa = dpa * ra + pa * (v * ddr);
+    }
+    pb *= rb;
+    pa *= ra;
     const Scalar pow_k2 = pow_k1;
     pow_k1 = pow_k;
-    pow_k = pow_k * lambda;
-    w.f += p * pow_k;
+    pow_k *= lambda;
+    w.b.f += pb * pow_k;
+    w.a.f += pa * pow_k;
     if constexpr (kOrder >= 1) {
-      w.f_u += dp * pow_k;
-      w.f_l += ks * p * pow_k1;
+      w.b.f_u += dpb * pow_k;
+      w.a.f_u += dpa * pow_k;
+      w.b.f_l += ks * pb * pow_k1;
+      w.a.f_l += ks * pa * pow_k1;
     }
     if constexpr (kOrder >= 2) {
-      w.f_uu += ddp * pow_k;
-      w.f_ul += ks * dp * pow_k1;
-      w.f_ll += ks * (ks - Scalar(1)) * p * pow_k2;
+      w.b.f_uu += ddpb * pow_k;
+      w.a.f_uu += ddpa * pow_k;
+      w.b.f_ul += ks * dpb * pow_k1;
+      w.a.f_ul += ks * dpa * pow_k1;
+      const Scalar kk1 = ks * (ks - Scalar(1)) * pow_k2;
+      w.b.f_ll += kk1 * pb;
+      w.a.f_ll += kk1 * pa;
     }
   }
+  w.a.f_u = -w.a.f_u;
+  w.a.f_ul = -w.a.f_ul;
   return w;
 }
 
 }  // namespace detail
 
-/// Slerp weights by power series in lambda; accurate for lambda <= kSlerpSeriesLambda.
-/// kOrder 0: values, 1: + first partials, 2: + second partials. Real-time safe.
+/// Slerp weights by power series in lambda with kSlerpSeriesTerms terms; full precision for
+/// lambda <= 4e-2 (double). kOrder 0: values, 1: + first partials, 2: + second partials.
+/// Real-time safe.
 template <int kOrder, class Scalar>
 [[nodiscard]] inline SlerpWeights<Scalar> slerp_weights_series(Scalar u, Scalar lambda) noexcept {
-  SlerpWeights<Scalar> w{detail::slerp_weight_series<kOrder>(Scalar(1) - u, lambda),
-                         detail::slerp_weight_series<kOrder>(u, lambda)};
-  w.a.f_u = -w.a.f_u;
-  w.a.f_ul = -w.a.f_ul;
-  return w;
+  return detail::slerp_weights_series_terms<kOrder>(u, lambda, kSlerpSeriesTerms<Scalar>);
 }
 
 /// Slerp weights by the closed sine forms (one atan2, one sincos); accurate for lambda >=
@@ -213,8 +286,9 @@ template <int kOrder, class Scalar>
   const Scalar s = std::sqrt(lambda * (Scalar(2) - lambda));
   const Scalar theta = std::atan2(s, c);
   const Scalar v = Scalar(1) - u;
-  const Scalar su = std::sin(u * theta);
-  const Scalar cu = std::cos(u * theta);
+  const SinCos<Scalar> sc = sin_cos(u * theta);
+  const Scalar su = sc.sin;
+  const Scalar cu = sc.cos;
   const Scalar sv = s * cu - c * su;
   const Scalar cv = c * cu + s * su;
   const Scalar inv_s = Scalar(1) / s;
@@ -248,8 +322,11 @@ template <int kOrder, class Scalar>
 /// Smooth and exact through lambda = 0. Real-time safe.
 template <int kOrder, class Scalar>
 [[nodiscard]] inline SlerpWeights<Scalar> slerp_weights(Scalar u, Scalar lambda) noexcept {
-  if (lambda < kSlerpSeriesLambda<Scalar>) return slerp_weights_series<kOrder>(u, lambda);
-  return slerp_weights_direct<kOrder>(u, lambda);
+  if (!(lambda < kSlerpSeriesLambda<Scalar>)) return slerp_weights_direct<kOrder>(u, lambda);
+  // Terms for truncation below ~1e-17 relative: (lambda/2)^(K+1) with |P_k| < 2^-k.
+  int terms = kSlerpSeriesTerms<Scalar>;
+  if constexpr (std::is_same_v<Scalar, double>) terms = lambda < Scalar(1e-4) ? 4 : 5;
+  return detail::slerp_weights_series_terms<kOrder>(u, lambda, terms);
 }
 
 /// Spherical linear interpolation (eq. 1) from q1 (u = 0) to q2 (u = 1) along the great arc of

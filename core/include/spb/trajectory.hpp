@@ -83,6 +83,7 @@ class Trajectory {
  public:
   using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
   using Quaternion = Eigen::Quaternion<Scalar>;
+  using Vector4 = Eigen::Matrix<Scalar, 4, 1>;
 
   /// Largest accepted | |q| - 1 | of an input quaternion; within it q is normalised, beyond it
   /// generate() fails with NotUnitQuaternion. 1e-6 for double, 1e-5 for float.
@@ -130,10 +131,12 @@ class Trajectory {
   static constexpr std::size_t kCapacity = static_cast<std::size_t>(Capacity);
   static constexpr std::size_t kMaxKnots = kCapacity + 2;
 
-  struct Segment {           // constant-axis slerp from knot j to knot j + 1
-    Vector3 axis;            // unit world axis n of q_(j+1) q_j* (zero when the angle is 0)
-    Vector3 half_rotation;   // w = theta n, half the rotation vector of q_(j+1) q_j*
-    Vector3 omega;           // 2 w / (t_(j+1) - t_j), rad/s
+  // Constant-axis slerp from knot j to knot j + 1: q = cos(phi) q_j + sin(phi) n (x) q_j with n
+  // the unit world axis of q_(j+1) q_j* (zero when the angle is 0) and phi from 0 to theta.
+  struct Segment {
+    Vector4 turn_start;      // n (x) q_j (quaternion coefficients x, y, z, w)
+    Vector4 turn_end;        // n (x) q_(j+1)
+    Vector3 omega;           // 2 theta n / (t_(j+1) - t_j), rad/s
     Vector3 velocity;        // (x_(j+1) - x_j) / (t_(j+1) - t_j), m/s
     Scalar theta{};          // 4-D angle between q_j and q_(j+1), rad
     Scalar theta_sq{};       // theta^2
@@ -249,14 +252,14 @@ Status Trajectory<Capacity, Scalar>::generate(std::span<const Waypoint<Scalar>> 
     const Scalar rel_norm = rel.norm();
     s.theta = quat_angle(qa, qb);
     s.theta_sq = s.theta * s.theta;
-    s.axis = rel_norm > Scalar(0) ? Vector3(rel / rel_norm) : Vector3::Zero();
-    if (s.theta == Scalar(0)) s.axis.setZero();
-    s.half_rotation = s.theta * s.axis;
+    const Vector3 axis = rel_norm > Scalar(0) && s.theta > Scalar(0) ? Vector3(rel / rel_norm) : Vector3::Zero();
+    s.turn_start = pure_multiply(axis, qa).coeffs();
+    s.turn_end = pure_multiply(axis, qb).coeffs();
     s.theta_rate = s.theta * inv_dt;
-    s.omega = Scalar(2) * inv_dt * s.half_rotation;
+    s.omega = (Scalar(2) * s.theta_rate) * axis;
     s.velocity = inv_dt * (knot_x_[index(j + 1)] - knot_x_[index(j)]);
     const bool finite = std::isfinite(inv_dt) && std::isfinite(s.theta_rate) && s.omega.allFinite() &&
-                        s.velocity.allFinite() && s.axis.allFinite();
+                        s.velocity.allFinite() && axis.allFinite();
     if (!finite) {
       clear();
       return Status(Error::NonFinite, std::clamp(j, 0, n - 1));
@@ -368,11 +371,8 @@ template <Eval kLevel>
 void Trajectory<Capacity, Scalar>::evaluate_linear(Scalar t, int segment, Sample<Scalar>& s) const noexcept {
   const Segment& g = segments_[index(segment)];
   const Scalar tau = t - knot_time_[index(segment)];
-  const Scalar phi = tau * g.theta_rate;
-  Quaternion e;
-  e.w() = std::cos(phi);
-  e.vec() = std::sin(phi) * g.axis;
-  s.q = e * knot_q_[index(segment)];
+  const SinCos<Scalar> phi = sin_cos(tau * g.theta_rate);
+  s.q.coeffs() = phi.cos * knot_q_[index(segment)].coeffs() + phi.sin * g.turn_start;
   s.x = knot_x_[index(segment)] + tau * g.velocity;
   if constexpr (kLevel != Eval::Pose) {
     s.v = g.velocity;
@@ -383,31 +383,30 @@ void Trajectory<Capacity, Scalar>::evaluate_linear(Scalar t, int segment, Sample
 template <int Capacity, class Scalar>
 template <Eval kLevel>
 void Trajectory<Capacity, Scalar>::evaluate_blend(Scalar t, int knot, Sample<Scalar>& s) const noexcept {
-  using Vector4 = Eigen::Matrix<Scalar, 4, 1>;
   constexpr int kOrder = kLevel == Eval::Pose ? 0 : (kLevel == Eval::Velocity ? 1 : 2);
   const Blend& b = blends_[index(knot - 1)];
   const Segment& in = segments_[index(knot - 1)];
   const Segment& out = segments_[index(knot)];
-  const Quaternion& qj = knot_q_[index(knot)];
   // Time since the blend start and until its end, each exact at its own end (rest at t0, tn).
   const Scalar dt = t - b.start;
   const Scalar r = b.end - t;
   const bool first_half = dt <= b.half_tb;
 
-  // q_ij = slerp(q_i, q_j; u_ij) = exp(-(1 - u_ij) w_ij) q_j and q_jk = exp(u_jk w_jk) q_j
-  // (eqs. 14, 17-19), with 1 - u_ij = c_in r^2 and u_jk = c_out dt^2.
+  // q_ij = slerp(q_i, q_j; u_ij) = exp(-(1 - u_ij) theta_ij n_ij) q_j and
+  // q_jk = exp(u_jk theta_jk n_jk) q_j (eqs. 14, 17-19), with 1 - u_ij = c_in r^2, u_jk = c_out dt^2.
   const Scalar beta = b.c_in * r * r;
   const Scalar gamma = b.c_out * dt * dt;
   const Scalar phi1 = beta * in.theta;
   const Scalar phi2 = gamma * out.theta;
-  Quaternion e1;
-  e1.w() = std::cos(phi1);
-  e1.vec() = -std::sin(phi1) * in.axis;
-  Quaternion e2;
-  e2.w() = std::cos(phi2);
-  e2.vec() = std::sin(phi2) * out.axis;
-  const Quaternion q1 = e1 * qj;
-  const Quaternion q2 = e2 * qj;
+  const SinCos<Scalar> sc1 = sin_cos(phi1);
+  const SinCos<Scalar> sc2 = sin_cos(phi2);
+  const Scalar c1 = sc1.cos;
+  const Scalar s1 = sc1.sin;
+  const Scalar c2 = sc2.cos;
+  const Scalar s2 = sc2.sin;
+  const Vector4& qj = knot_q_[index(knot)].coeffs();
+  const Vector4 q1 = c1 * qj - s1 * in.turn_end;
+  const Vector4 q2 = c2 * qj + s2 * out.turn_start;
 
   // u_j with constant |u_j''| = 4 / tb^2, switching sign at the blend middle (eqs. 29-30).
   Scalar u;
@@ -423,10 +422,10 @@ void Trajectory<Capacity, Scalar>::evaluate_blend(Scalar t, int knot, Sample<Sca
     u_dd = -b.u_accel;
   }
 
-  const Vector4 d = q1.coeffs() - q2.coeffs();
+  const Vector4 d = q1 - q2;
   const Scalar lambda = Scalar(0.5) * d.squaredNorm();
   const SlerpWeights<Scalar> w = slerp_weights<kOrder>(u, lambda);
-  s.q = Quaternion(w.a.f * q1.coeffs() + w.b.f * q2.coeffs());
+  s.q.coeffs() = w.a.f * q1 + w.b.f * q2;
   if (first_half) {
     s.x = b.x_start + dt * (in.velocity + Scalar(0.5) * dt * b.accel);
   } else {
@@ -434,32 +433,32 @@ void Trajectory<Capacity, Scalar>::evaluate_blend(Scalar t, int knot, Sample<Sca
   }
   if constexpr (kLevel == Eval::Pose) return;
 
+  // n_ij (x) q_ij and n_jk (x) q_jk (n (x) n = -1); q_ij' = -(1 - u_ij)' theta_ij n_ij (x) q_ij.
+  const Vector4 n1q1 = c1 * in.turn_end + s1 * qj;
+  const Vector4 n2q2 = c2 * out.turn_start - s2 * qj;
   const Scalar beta_d = Scalar(-2) * b.c_in * r;
   const Scalar gamma_d = Scalar(2) * b.c_out * dt;
-  const Quaternion w1q1 = pure_multiply(in.half_rotation, q1);
-  const Quaternion w2q2 = pure_multiply(out.half_rotation, q2);
-  const Vector4 q1_d = -beta_d * w1q1.coeffs();
-  const Vector4 q2_d = gamma_d * w2q2.coeffs();
+  const Vector4 q1_d = (-beta_d * in.theta) * n1q1;
+  const Vector4 q2_d = (gamma_d * out.theta) * n2q2;
   const Vector4 d_d = q1_d - q2_d;
   const Scalar lambda_d = d.dot(d_d);
   const Scalar a_d = w.a.f_u * u_d + w.a.f_l * lambda_d;
   const Scalar b_d = w.b.f_u * u_d + w.b.f_l * lambda_d;
-  const Quaternion q_d(w.a.f * q1_d + w.b.f * q2_d + a_d * q1.coeffs() + b_d * q2.coeffs());
+  const Quaternion q_d(w.a.f * q1_d + w.b.f * q2_d + a_d * q1 + b_d * q2);
   s.omega = angular_velocity(s.q, q_d);
   s.v = first_half ? Vector3(in.velocity + dt * b.accel) : Vector3(out.velocity - r * b.accel);
   if constexpr (kLevel == Eval::Velocity) return;
 
   const Scalar beta_dd = Scalar(2) * b.c_in;
   const Scalar gamma_dd = Scalar(2) * b.c_out;
-  const Vector4 q1_dd = -beta_dd * w1q1.coeffs() - (beta_d * beta_d * in.theta_sq) * q1.coeffs();
-  const Vector4 q2_dd = gamma_dd * w2q2.coeffs() - (gamma_d * gamma_d * out.theta_sq) * q2.coeffs();
+  const Vector4 q1_dd = (-beta_dd * in.theta) * n1q1 - (beta_d * beta_d * in.theta_sq) * q1;
+  const Vector4 q2_dd = (gamma_dd * out.theta) * n2q2 - (gamma_d * gamma_d * out.theta_sq) * q2;
   const Scalar lambda_dd = d_d.squaredNorm() + d.dot(q1_dd - q2_dd);
   const Scalar a_dd = w.a.f_uu * u_d * u_d + Scalar(2) * w.a.f_ul * u_d * lambda_d + w.a.f_ll * lambda_d * lambda_d +
                       w.a.f_u * u_dd + w.a.f_l * lambda_dd;
   const Scalar b_dd = w.b.f_uu * u_d * u_d + Scalar(2) * w.b.f_ul * u_d * lambda_d + w.b.f_ll * lambda_d * lambda_d +
                       w.b.f_u * u_dd + w.b.f_l * lambda_dd;
-  const Quaternion q_dd(w.a.f * q1_dd + w.b.f * q2_dd + Scalar(2) * (a_d * q1_d + b_d * q2_d) + a_dd * q1.coeffs() +
-                        b_dd * q2.coeffs());
+  const Quaternion q_dd(w.a.f * q1_dd + w.b.f * q2_dd + Scalar(2) * (a_d * q1_d + b_d * q2_d) + a_dd * q1 + b_dd * q2);
   s.alpha = angular_acceleration(s.q, q_dd);
   s.a = b.accel;
 }
