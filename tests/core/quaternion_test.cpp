@@ -5,7 +5,11 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <random>
+#include <tuple>
+#include <utility>
 
 #include "spb/quaternion.hpp"
 
@@ -22,6 +26,49 @@ Eigen::Vector3d random_unit(std::mt19937& rng) {
 Eigen::Quaterniond random_q(std::mt19937& rng) {
   std::normal_distribution<double> n(0.0, 1.0);
   return Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized();
+}
+
+TEST(Quaternion, SinCosMatchesLibmWithinTwoUlp) {
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> angle(-7.0, 7.0);
+  double worst_ulp = 0;
+  for (int n = 0; n < 200000; ++n) {
+    const double x = n < 100 ? (n - 50) * 0.25 * kPi / 2 : (n % 3 == 0 ? angle(rng) * 1e-6 : angle(rng));
+    const SinCos<double> sc = sin_cos(x);
+    const double ulp = std::numeric_limits<double>::epsilon();
+    const double es = std::abs(sc.sin - std::sin(x)) / (ulp * std::max(std::abs(std::sin(x)), 1e-300));
+    const double ec = std::abs(sc.cos - std::cos(x)) / (ulp * std::max(std::abs(std::cos(x)), 1e-300));
+    // Relative to the value, except next to zeros of sin or cos, where absolute 1 ulp of 1 counts.
+    const double e = std::min(std::max(es, ec), std::max(std::abs(sc.sin - std::sin(x)), std::abs(sc.cos - std::cos(x))) / ulp);
+    worst_ulp = std::max(worst_ulp, e);
+    EXPECT_LE(e, 2.0) << x;
+  }
+  const SinCos<double> far = sin_cos(1e7);
+  EXPECT_EQ(far.sin, std::sin(1e7));
+  EXPECT_EQ(sin_cos(0.0).sin, 0.0);
+  EXPECT_EQ(sin_cos(0.0).cos, 1.0);
+  std::printf("sin_cos: worst error against libm %.2f ulp\n", worst_ulp);
+}
+
+TEST(Quaternion, AdaptiveSeriesMatchesFullSeries) {
+  std::mt19937 rng(10);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int n = 0; n < 5000; ++n) {
+    const double u = unit(rng);
+    const double lambda = kSlerpSeriesLambda<double> * unit(rng) * (n % 2 == 0 ? 1.0 : 0.1);
+    const SlerpWeights<double> a = slerp_weights<2>(u, lambda);
+    const SlerpWeights<double> f = slerp_weights_series<2>(u, lambda);
+    for (const auto& [x, y] : {std::pair{a.a, f.a}, std::pair{a.b, f.b}}) {
+      EXPECT_NEAR(x.f, y.f, 2e-16);
+      EXPECT_NEAR(x.f_u, y.f_u, 4e-16);
+      EXPECT_NEAR(x.f_l, y.f_l, 4e-16);
+      EXPECT_NEAR(x.f_uu, y.f_uu, 1e-15);
+      EXPECT_NEAR(x.f_ul, y.f_ul, 1e-15);
+      // The second lambda partial keeps fewer digits (truncation up to ~1e-13 at lambda = 1e-3);
+      // it multiplies lambda'^2 <= 2 lambda |q1' - q2'|^2 in the blend, so that is harmless.
+      EXPECT_NEAR(x.f_ll, y.f_ll, 1e-12);
+    }
+  }
 }
 
 TEST(Quaternion, HamiltonProductAndConjugate) {
