@@ -38,7 +38,13 @@ struct SocketCanCounters {
 };
 
 /// A CAN_RAW socket bound to one interface. Not copyable; open() once, then send/receive
-/// from one thread. Allocate statically; no heap.
+/// from one thread. Allocate statically; no heap. send(): a frame the kernel refuses (ENOBUFS,
+/// EAGAIN) is held in a TxBacklog and WouldBlock returned; a newer frame for the same
+/// identifier replaces it, and it is dropped (counted in tx_dropped) when older than
+/// stale_after, on overflow of the backlog, or at bus-off. receive(): returns BusOff once
+/// when an error frame says the controller went bus-off; send() then returns BusOff until a
+/// restart error frame, after which status().restart_count has grown: re-initialise the peers.
+/// Receive-queue drops (SO_RXQ_OVFL) are counted when the next frame is read.
 class SocketCanBus final : public hal::CanBus {
  public:
   SocketCanBus() noexcept = default;
