@@ -6,6 +6,8 @@
 namespace spb::app {
 
 int plan_main(int argc, char** argv);
+int sim_main(int argc, char** argv);
 int virtual_arm_main(int argc, char** argv);
+int run_main(int argc, char** argv);
 
 }  // namespace spb::app

@@ -1,0 +1,121 @@
+#include "spb/tasks.hpp"
+
+#include <Eigen/Geometry>
+#include <numbers>
+
+#include "spb/workspace_controller.hpp"
+
+namespace spb::app {
+
+namespace {
+
+using Eigen::AngleAxisd;
+using Eigen::Quaterniond;
+using Eigen::Vector3d;
+
+constexpr double kPi = std::numbers::pi;
+
+Waypoint<double> waypoint(double t, double tb, const Vector3d& x, const Quaterniond& q) {
+  Waypoint<double> w;
+  w.t = t;
+  w.tb = tb;
+  w.x = x;
+  w.q = q.normalized();
+  return w;
+}
+
+}  // namespace
+
+std::vector<Waypoint<double>> screw_task() {
+  const Vector3d hole(0.50, 0.0, 0.25);      // where the screw axis meets the board (m)
+  const Vector3d axis(0.0, 0.0, -1.0);       // screwing direction
+  const Vector3d grip(0.0, 0.05, 0.0);       // flange position relative to the screw axis
+  const double turn_step = kPi / 3.0;        // rotation between turning waypoints (rad)
+  const double advance_step = 0.002;         // advance along the axis per turning waypoint (m)
+  const double insert_depth = 0.01;          // pushed in before turning (m)
+  // Flange pointing down, pre-rotated -120 degrees about the axis so that the 240 degree turn
+  // is centred on joint 7's neutral angle.
+  const Quaterniond down(AngleAxisd(kPi, Vector3d::UnitY()));
+  const Quaterniond aligned = Quaterniond(AngleAxisd(-2.0 * kPi / 3.0, axis)) * down;
+  const Quaterniond tilted = Quaterniond(AngleAxisd(0.5, Vector3d::UnitY())) * aligned;
+
+  std::vector<Waypoint<double>> w;
+  w.push_back(waypoint(0.0, 0.6, hole + grip + Vector3d(-0.12, 0.0, 0.18), tilted));   // approach
+  w.push_back(waypoint(3.0, 0.6, hole + grip + Vector3d(0.0, 0.0, 0.08), aligned));    // align
+  w.push_back(waypoint(5.0, 0.6, hole + grip, aligned));                               // touch
+  w.push_back(waypoint(6.5, 0.6, hole + grip + insert_depth * axis, aligned));         // insert
+  for (int k = 1; k <= 4; ++k) {                                                       // turn
+    const AngleAxisd turn(turn_step * k, axis);
+    const Vector3d x = hole + turn * grip + (insert_depth + advance_step * k) * axis;
+    w.push_back(waypoint(6.5 + 1.2 * k, 0.6, x, Quaterniond(turn) * aligned));
+  }
+  return w;
+}
+
+std::vector<Waypoint<double>> fig5_task() {
+  // Fig. 5 caption: XZY Euler angles, intrinsic: q = qx(a) qz(b) qy(c).
+  const double e[5][3] = {{-kPi / 2, 0.0, kPi},
+                          {-kPi / 2, kPi / 10, kPi},
+                          {-kPi / 2, -kPi / 10, -kPi},
+                          {kPi, -kPi / 10, -kPi},
+                          {kPi, 0.0, kPi}};
+  const Vector3d x[5] = {{0.45, 0.00, 0.55}, {0.45, 0.10, 0.55}, {0.40, 0.10, 0.60},
+                         {0.40, -0.05, 0.60}, {0.45, 0.00, 0.55}};
+  std::vector<Waypoint<double>> w;
+  for (int i = 0; i < 5; ++i) {
+    const Quaterniond q = Quaterniond(AngleAxisd(e[i][0], Vector3d::UnitX())) *
+                          Quaterniond(AngleAxisd(e[i][1], Vector3d::UnitZ())) *
+                          Quaterniond(AngleAxisd(e[i][2], Vector3d::UnitY()));
+    w.push_back(waypoint(4.0 * i, 1.0, x[i], q));
+  }
+  return w;
+}
+
+bool builtin_task(const std::string& name, std::vector<Waypoint<double>>& out) {
+  if (name == "screw") {
+    out = screw_task();
+    return true;
+  }
+  if (name == "fig5") {
+    out = fig5_task();
+    return true;
+  }
+  return false;
+}
+
+Sample<double> hold_sample(const Pose<double>& pose) {
+  Sample<double> s;
+  s.x = pose.x;
+  s.q = pose.q;
+  s.v.setZero();
+  s.omega.setZero();
+  s.a.setZero();
+  s.alpha.setZero();
+  s.region = Region::Hold;
+  s.index = 0;
+  return s;
+}
+
+Status find_start_configuration(const Chain<kLwa4dDofs, double>& chain, const Pose<double>& target,
+                                const Lwa4dVector& nominal, StartConfiguration& out,
+                                double max_time) {
+  WorkspaceController<kLwa4dDofs, double> controller(chain);
+  const WorkspaceControllerConfig<double> config;
+  if (const Status s = controller.configure(config, lwa4d_limits<double>(), nominal); !s.ok()) return s;
+  const Sample<double> ref = hold_sample(target);
+  out = StartConfiguration{};
+  out.phi = nominal;
+  WorkspaceController<kLwa4dDofs, double>::Command cmd;
+  const auto steps = static_cast<long>(max_time / config.period);
+  for (long k = 0; k <= steps; ++k) {
+    if (const Status s = controller.step(ref, out.phi, cmd); !s.ok()) return s;
+    out.position_error = cmd.position_error;
+    out.orientation_error = cmd.orientation_error;
+    out.settle_time = static_cast<double>(k) * config.period;
+    if (cmd.position_error < 1e-10 && cmd.orientation_error < 1e-10) break;
+    out.phi += cmd.velocity * config.period;
+  }
+  return Status();
+}
+
+}  // namespace spb::app

@@ -1,0 +1,55 @@
+#pragma once
+// Built-in tasks of `spb sim` for the LWA4D (poses of the flange, see spb/lwa4d.hpp), and the
+// start configuration that puts the flange on a task's first waypoint.
+//   screw: approach, align, insert, then turn 240 degrees about a vertical screw axis that is
+//          offset 5 cm from the flange axis (as the paper's Fig. 8: the whole arm must move,
+//          not only joint 7) while advancing along it.
+//   fig5:  the paper's Fig. 5 orientations with the small translation loop of
+//          examples/fig5.csv, at half its speed (4 s apart, 1 s blends): at 2 s spacing the
+//          LWA4D's 0.42-0.44 rad/s joints 1-5 cannot follow and the command is velocity-scaled.
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "spb/chain.hpp"
+#include "spb/lwa4d.hpp"
+#include "spb/result.hpp"
+#include "spb/trajectory.hpp"
+
+namespace spb::app {
+
+using Lwa4dVector = Eigen::Matrix<double, kLwa4dDofs, 1>;
+
+/// Names accepted by builtin_task(), for help texts.
+inline constexpr const char* kBuiltinTaskNames = "screw, fig5";
+
+/// Waypoints of the screwing task (see the file comment).
+std::vector<Waypoint<double>> screw_task();
+
+/// Waypoints of the paper's Fig. 5 orientations (see the file comment).
+std::vector<Waypoint<double>> fig5_task();
+
+/// The waypoints of the built-in task `name`; false when there is no such task.
+bool builtin_task(const std::string& name, std::vector<Waypoint<double>>& out);
+
+/// Result of find_start_configuration().
+struct StartConfiguration {
+  Lwa4dVector phi = Lwa4dVector::Zero();  ///< joint angles (rad)
+  double position_error = 0.0;            ///< remaining |x - x_target| (m)
+  double orientation_error = 0.0;         ///< remaining rotation angle to the target (rad)
+  double settle_time = 0.0;               ///< simulated time the controller took (s)
+};
+
+/// Joint angles whose flange pose is `target`, found by running the workspace controller
+/// (default gains, the LWA4D limits, null space toward `nominal`) on a stationary reference
+/// from `nominal` for at most `max_time` s of simulated 1 kHz time. Errors: NonFinite; a
+/// target out of reach is not an error: the result then reports the remaining error.
+Status find_start_configuration(const Chain<kLwa4dDofs, double>& chain, const Pose<double>& target,
+                                const Lwa4dVector& nominal, StartConfiguration& out,
+                                double max_time = 30.0);
+
+/// A stationary reference sample at `pose` (zero velocity and acceleration).
+Sample<double> hold_sample(const Pose<double>& pose);
+
+}  // namespace spb::app
