@@ -3,8 +3,8 @@
 // command to zero with a bounded deceleration before the drives are disabled.
 //
 // One state machine: Armed -> Ramping -> Stopped. It is entered (first reason wins, with the
-// cycle recorded) on a request, the executive's overrun policy or watchdog, a drive fault,
-// a stale measurement for K cycles, or a non-finite controller output. While Ramping, every
+// cycle recorded) on a request, the executive's overrun policy or watchdog, a drive fault or
+// error, a stale measurement for K cycles, or a non-finite or failed controller output. While Ramping, every
 // cycle commands v_k+1 = v_k * max(0, 1 - a*dt/|v_k|_inf): every joint decelerates at most
 // a (rad/s^2), all joints reach zero on the same cycle, and the joint-space direction is
 // kept. The first zero command is sent once; the step after it disables the drives. A drive
@@ -30,6 +30,7 @@ enum class StopReason : std::uint8_t {
   DriveError,        ///< a drive call failed (bus off, timeout, command refused)
   StaleMeasurement,  ///< no fresh joint measurement for K cycles
   NonFiniteCommand,  ///< the controller produced a NaN or infinite joint velocity
+  ControllerError,   ///< the controller refused its inputs (e.g. a non-unit reference)
 };
 
 /// Short, stable name of a stop reason (never null).
@@ -44,6 +45,7 @@ constexpr const char* to_string(StopReason r) noexcept {
     case StopReason::DriveError: return "drive error";
     case StopReason::StaleMeasurement: return "stale measurement";
     case StopReason::NonFiniteCommand: return "non-finite command";
+    case StopReason::ControllerError: return "controller error";
   }
   return "unknown";
 }
