@@ -1,0 +1,536 @@
+// spb run: the trajectory and the workspace controller in real time at 1 kHz on the cyclic
+// executive (POSIX clock), against joint drives chosen with --drives. The loop never does I/O:
+// telemetry goes through a lock-free ring to a writer thread; a progress line (terminal only)
+// comes from another non-RT thread. Ctrl-C / SIGTERM enter the safe stop (ramp, disable).
+
+#include <signal.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cinttypes>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "spb/commands.hpp"
+#include "spb/cyclic_executive.hpp"
+#include "spb/hal/joint_drives.hpp"
+#include "spb/lwa4d.hpp"
+#include "spb/port/linux/posix_clock.hpp"
+#include "spb/port/linux/rt_setup.hpp"
+#include "spb/port/linux/telemetry_writer.hpp"
+#include "spb/port/sim/kinematic_arm.hpp"
+#include "spb/safe_stop.hpp"
+#include "spb/spsc_ring.hpp"
+#include "spb/tasks.hpp"
+#include "spb/trajectory.hpp"
+#include "spb/waypoint_csv.hpp"
+#include "spb/workspace_controller.hpp"
+
+namespace spb::app {
+namespace {
+
+constexpr double kPeriod = 0.001;
+constexpr std::uint32_t kWatchdogCycles = 10;
+constexpr std::uint32_t kStaleCycles = 5;
+constexpr double kStopDeceleration = 2.0;  // rad/s^2 per joint during the safe stop
+constexpr int kRtPriority = 80;
+constexpr std::size_t kRtStackPrefault = 256 * 1024;
+constexpr std::size_t kRingCapacity = 16384;  // 16 s of records at 1 kHz
+
+using RunTrajectory = Trajectory<kDefaultTrajectoryCapacity, double>;
+using Controller = WorkspaceController<kLwa4dDofs, double>;
+using Drives = hal::JointDrives<kLwa4dDofs, double>;
+using Stop = SafeStop<kLwa4dDofs, double>;
+
+constexpr const char* kRunHelp = R"(usage: spb run (WAYPOINTS.csv | --task NAME) --drives sim [--duration S] [--rt]
+               [--require-rt] [--cpu N] [--stop-after-overruns N] [--log FILE]
+
+Runs the trajectory and the workspace controller in real time, one cycle per millisecond on
+CLOCK_MONOTONIC, against the joint drives named by --drives:
+  sim       the kinematic LWA4D of port/sim (no hardware)
+The arm starts with its flange on the first waypoint. The run ends after --duration (default:
+last waypoint + 0.5 s), on Ctrl-C or SIGTERM, or on a fault; every end goes through the safe
+stop: the joint velocity command ramps to zero at <= 2 rad/s^2, then the drives are disabled.
+The safe stop is also entered on a drive fault or error, a measurement stale for 5 cycles, a
+non-finite or failed controller output, a missed watchdog (10 cycles), or with
+--stop-after-overruns N after N consecutive overruns (default: overruns are skipped and
+counted, never caught up in a burst).
+
+Options:
+  --rt            lock memory, prefault the stack, 1 ns timer slack, SCHED_FIFO priority 80
+                  (each step that fails is reported once and the run continues)
+  --require-rt    like --rt, but any failed step is fatal (exit 1)
+  --cpu N         pin the loop to CPU N
+  --log FILE      write one CSV line per cycle (from a non-real-time thread)
+
+Prints at exit: how it ended, cycles, overruns and skipped releases, release jitter and
+execution time (min/p50/p99/max, 1 us bins, exact max), telemetry records written and dropped.
+Exit status: 0 completed or stopped on request, 1 a fault stopped it or a runtime failure,
+2 invalid input or usage.
+)";
+
+// The drive back-ends `--drives` accepts. A new back-end (CANopen: --drives canopen --iface
+// IFACE) adds its name here and its construction in make_drives().
+constexpr const char* kDriveNames = "sim";
+
+struct RunOptions {
+  std::string input;
+  std::string task;
+  std::string drives;
+  std::string log;
+  double duration = -1.0;
+  bool rt = false;
+  bool require_rt = false;
+  int cpu = -1;
+  std::uint32_t stop_after_overruns = 0;
+};
+
+bool parse_number(const char* text, double& value) {
+  char* end = nullptr;
+  value = std::strtod(text, &end);
+  return end != text && *end == '\0' && std::isfinite(value);
+}
+
+int usage_error(const char* what, const char* arg) {
+  std::fprintf(stderr, "spb run: %s '%s' (see spb run --help)\n", what, arg);
+  return 2;
+}
+
+// Returns -1 to continue, or the exit status.
+int parse_options(int argc, char** argv, RunOptions& opt) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const bool has_value = i + 1 < argc;
+    double number = 0.0;
+    if (a == "--help" || a == "-h") {
+      std::fputs(kRunHelp, stdout);
+      return 0;
+    }
+    if (a == "--rt" || a == "--require-rt") {
+      opt.rt = true;
+      opt.require_rt = opt.require_rt || a == "--require-rt";
+    } else if ((a == "--task" || a == "--drives" || a == "--log") && has_value) {
+      (a == "--task" ? opt.task : a == "--drives" ? opt.drives : opt.log) = argv[++i];
+    } else if (a == "--duration" && has_value) {
+      if (!parse_number(argv[++i], number) || number <= 0.0 || number > 1e6) {
+        return usage_error("--duration needs a positive number of seconds, got", argv[i]);
+      }
+      opt.duration = number;
+    } else if ((a == "--cpu" || a == "--stop-after-overruns") && has_value) {
+      if (!parse_number(argv[++i], number) || number < 0.0 || number > 1e6 || number != std::floor(number) ||
+          (a == "--stop-after-overruns" && number == 0.0)) {
+        return usage_error(a == "--cpu" ? "--cpu needs a CPU number, got" : "--stop-after-overruns needs N >= 1, got",
+                           argv[i]);
+      }
+      if (a == "--cpu") opt.cpu = static_cast<int>(number);
+      if (a == "--stop-after-overruns") opt.stop_after_overruns = static_cast<std::uint32_t>(number);
+    } else if (!a.empty() && a[0] != '-' && opt.input.empty()) {
+      opt.input = a;
+    } else {
+      return usage_error("unexpected argument", argv[i]);
+    }
+  }
+  if (opt.input.empty() == opt.task.empty()) {
+    std::fprintf(stderr, "spb run: give either a waypoint file or --task NAME (see spb run --help)\n");
+    return 2;
+  }
+  if (opt.drives.empty()) {
+    std::fprintf(stderr, "spb run: --drives is required (available: %s)\n", kDriveNames);
+    return 2;
+  }
+  if (opt.drives != "sim") {
+    std::fprintf(stderr, "spb run: unknown drives '%s' (available: %s)\n", opt.drives.c_str(), kDriveNames);
+    return 2;
+  }
+  return -1;
+}
+
+// One cycle of telemetry: fixed size, trivially copyable, pushed by the RT loop.
+struct Record {
+  std::uint64_t cycle;
+  double t;                  // trajectory time (s)
+  std::int64_t jitter_ns;    // start - release
+  std::int64_t compute_ns;   // trajectory sample + control step
+  std::uint8_t state;        // SafeStopState
+  double phi[kLwa4dDofs];    // measured joint angles (rad)
+  double command[kLwa4dDofs];  // joint velocity command sent (rad/s)
+  double x[3];               // measured flange position (m)
+  double q[4];               // measured flange orientation qw,qx,qy,qz
+  double position_error;     // m
+  double orientation_error;  // rad
+};
+
+using Ring = SpscRing<Record, kRingCapacity>;
+using Writer = port::linux_::TelemetryWriter<Record, kRingCapacity>;
+Ring g_ring;  // static storage: no heap, locked by mlockall
+
+constexpr const char* kLogHeader =
+    "cycle,t,jitter_us,compute_us,state,phi1,phi2,phi3,phi4,phi5,phi6,phi7,cmd1,cmd2,cmd3,cmd4,cmd5,"
+    "cmd6,cmd7,x,y,z,qw,qx,qy,qz,position_error,orientation_error\n";
+
+int format_record(const Record& r, char* buf, std::size_t size) noexcept {
+  int n = std::snprintf(buf, size, "%" PRIu64 ",%.6f,%.3f,%.3f,%u", r.cycle, r.t,
+                        static_cast<double>(r.jitter_ns) / 1e3, static_cast<double>(r.compute_ns) / 1e3,
+                        static_cast<unsigned>(r.state));
+  const auto put = [&](double v) {
+    if (n >= 0 && static_cast<std::size_t>(n) < size) {
+      const int k = std::snprintf(buf + n, size - static_cast<std::size_t>(n), ",%.9g", v);
+      n = k < 0 ? -1 : n + k;
+    }
+  };
+  for (double v : r.phi) put(v);
+  for (double v : r.command) put(v);
+  for (double v : r.x) put(v);
+  for (double v : r.q) put(v);
+  put(r.position_error);
+  put(r.orientation_error);
+  if (n >= 0 && static_cast<std::size_t>(n) + 1 < size) {
+    buf[n++] = '\n';
+    buf[n] = '\0';
+  } else {
+    n = -1;
+  }
+  return n;
+}
+
+// Everything the cycle touches. Built before the loop; the loop itself never allocates.
+struct Loop {
+  hal::Clock* clock = nullptr;
+  const RunTrajectory* trajectory = nullptr;
+  Controller* controller = nullptr;
+  Drives* drives = nullptr;
+  Stop stop;
+  TrajectoryCursor cursor;
+  Controller::Command command;
+  Status drive_status;
+  double t0 = 0.0;
+  bool log = false;
+  Record record{};
+  // Read by the progress thread.
+  std::atomic<std::uint64_t> cycle{0};
+  std::atomic<int> waypoint{0};
+};
+
+void drives_task(Loop& loop, CycleContext& c) {
+  const Status s = loop.drives->update(c.start());
+  if (!s.ok()) loop.drive_status = s;
+}
+
+void control_task(Loop& loop, CycleContext& c) {
+  const std::uint64_t k = c.cycle();
+  const double t = loop.t0 + static_cast<double>(k) * kPeriod;
+  const auto m = loop.drives->read();
+  bool ok = loop.stop.check_measurement(k, m.valid, m.stamp);
+  ok = ok && loop.stop.check_drives(k, loop.drives->status().state == hal::DriveState::Fault);
+  if (ok && !loop.drive_status.ok()) {
+    loop.stop.trigger(StopReason::DriveError, k);
+    ok = false;
+  }
+  const hal::Nanoseconds tic = loop.clock->now();
+  if (ok) {
+    const Sample<double> ref = loop.trajectory->evaluate<Eval::Velocity>(t, loop.cursor);
+    loop.waypoint.store(ref.index, std::memory_order_relaxed);
+    const Status s = loop.controller->step(ref, m.position, loop.command);
+    if (!s.ok()) {
+      loop.stop.trigger(s.error() == Error::NonFinite ? StopReason::NonFiniteCommand : StopReason::ControllerError, k);
+      ok = false;
+    }
+  }
+  ok = ok && loop.stop.check_command(k, loop.command.velocity);
+  if (ok && !loop.drives->command_velocity(loop.command.velocity).ok()) {
+    loop.stop.trigger(StopReason::DriveError, k);
+    ok = false;
+  }
+  if (ok) {
+    c.kick_watchdog();
+  } else {
+    c.request_stop(loop.stop.reason());
+  }
+  Record& r = loop.record;
+  r.cycle = k;
+  r.t = t;
+  r.jitter_ns = (c.start() - c.release()).count();
+  r.compute_ns = (loop.clock->now() - tic).count();
+  for (int i = 0; i < kLwa4dDofs; ++i) {
+    r.phi[i] = m.position(i);
+    r.command[i] = ok ? loop.command.velocity(i) : 0.0;
+  }
+  const Pose<double>& pose = loop.command.pose;
+  for (int i = 0; i < 3; ++i) r.x[i] = pose.x(i);
+  r.q[0] = pose.q.w();
+  r.q[1] = pose.q.x();
+  r.q[2] = pose.q.y();
+  r.q[3] = pose.q.z();
+  r.position_error = loop.command.position_error;
+  r.orientation_error = loop.command.orientation_error;
+  loop.cycle.store(k, std::memory_order_relaxed);
+}
+
+bool safe_state(Loop& loop, CycleContext& c) {
+  loop.stop.trigger(c.stop_reason(), c.stop_cycle());
+  const Stop::Action action = loop.stop.step();
+  Record& r = loop.record;
+  r.cycle = c.cycle();
+  r.t = loop.t0 + static_cast<double>(c.cycle()) * kPeriod;
+  r.jitter_ns = (c.start() - c.release()).count();
+  r.compute_ns = 0;
+  const auto m = loop.drives->read();
+  for (int i = 0; i < kLwa4dDofs; ++i) {
+    r.phi[i] = m.position(i);
+    r.command[i] = action.command(i);
+  }
+  loop.cycle.store(c.cycle(), std::memory_order_relaxed);
+  if (action.disable) {
+    loop.drives->disable();
+    r.state = static_cast<std::uint8_t>(loop.stop.state());
+    return true;
+  }
+  if (!loop.drives->command_velocity(action.command).ok()) loop.stop.abort_ramp();
+  r.state = static_cast<std::uint8_t>(loop.stop.state());
+  return false;
+}
+
+void telemetry_task(Loop& loop, CycleContext&) {
+  loop.record.state = static_cast<std::uint8_t>(loop.stop.state());
+  if (loop.log) (void)g_ring.try_push(loop.record);
+}
+
+constexpr Task<Loop> kTasks[] = {
+    {"drives", 1, 0, drives_task, true},
+    {"control", 1, 0, control_task, false},
+    {"telemetry", 1, 0, telemetry_task, true},
+};
+
+using Executive = CyclicExecutive<Loop, hal::Clock>;
+
+std::atomic<Executive*> g_executive{nullptr};
+volatile sig_atomic_t g_signal = 0;
+
+void on_signal(int sig) {
+  g_signal = sig;
+  if (Executive* e = g_executive.load()) e->request_stop(StopReason::Request);
+}
+
+void install_signal_handlers() {
+  struct sigaction action {};
+  action.sa_handler = on_signal;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+}
+
+void print_latency(const char* name, const LatencySummary& s) {
+  const auto us = [](std::chrono::nanoseconds d) { return static_cast<double>(d.count()) / 1e3; };
+  std::printf("%-20s min %8.1f  p50 %8.1f  p99 %8.1f  max %8.1f  (us, %" PRIu64 " cycles)\n", name, us(s.min),
+              us(s.p50), us(s.p99), us(s.max), s.count);
+}
+
+// Loads the waypoints (file or built-in task) and generates the trajectory; -1 or exit status.
+int load_trajectory(const RunOptions& opt, RunTrajectory& trajectory) {
+  std::vector<Waypoint<double>> waypoints;
+  WaypointFile file;
+  if (!opt.task.empty()) {
+    if (!builtin_task(opt.task, waypoints)) {
+      std::fprintf(stderr, "spb run: no built-in task '%s' (tasks: %s)\n", opt.task.c_str(), kBuiltinTaskNames);
+      return 2;
+    }
+  } else {
+    InputError error;
+    if (!read_waypoint_csv(opt.input, file, error)) {
+      std::fprintf(stderr, "%s\n", error.to_string().c_str());
+      return 2;
+    }
+    if (!file.has_times) {
+      std::fprintf(stderr, "%s: the file has no t and tb columns\n", opt.input.c_str());
+      return 2;
+    }
+    waypoints = file.waypoints;
+  }
+  if (const Status s = trajectory.generate(waypoints); !s.ok()) {
+    if (opt.task.empty()) {
+      std::fprintf(stderr, "%s\n", describe_status(file, s).to_string().c_str());
+    } else {
+      std::fprintf(stderr, "spb run: task '%s': %s\n", opt.task.c_str(), to_string(s.error()));
+    }
+    return 2;
+  }
+  return -1;
+}
+
+}  // namespace
+
+int run_main(int argc, char** argv) {
+  RunOptions opt;
+  if (const int status = parse_options(argc, argv, opt); status >= 0) return status;
+  auto trajectory = std::make_unique<RunTrajectory>();
+  if (const int status = load_trajectory(opt, *trajectory); status >= 0) return status;
+
+  const auto chain = lwa4d_chain<double>();
+  const Lwa4dVector nominal = lwa4d_nominal<double>();
+  Pose<double> first;
+  first.x = trajectory->waypoint(0).x;
+  first.q = trajectory->waypoint(0).q;
+  StartConfiguration start;
+  if (const Status s = find_start_configuration(chain, first, nominal, start); !s.ok()) {
+    std::fprintf(stderr, "spb run: no start configuration: %s\n", to_string(s.error()));
+    return 1;
+  }
+  auto controller = std::make_unique<Controller>(chain);
+  if (const Status s = controller->configure({}, lwa4d_limits<double>(), nominal); !s.ok()) {
+    std::fprintf(stderr, "spb run: controller configuration: %s\n", to_string(s.error()));
+    return 1;
+  }
+  // --drives: one back-end per name of kDriveNames.
+  auto arm = std::make_unique<port::sim::KinematicArm>(start.phi);
+  Drives& drives = *arm;
+  if (const Status s = drives.enable(); !s.ok()) {
+    std::fprintf(stderr, "spb run: enabling the drives: %s\n", to_string(s.error()));
+    return 1;
+  }
+
+  port::linux_::PosixClock clock;
+  auto loop = std::make_unique<Loop>();
+  loop->clock = &clock;
+  loop->trajectory = trajectory.get();
+  loop->controller = controller.get();
+  loop->drives = &drives;
+  loop->t0 = trajectory->start_time();
+  loop->log = !opt.log.empty();
+  Stop::Config stop_config;
+  stop_config.max_deceleration = kStopDeceleration;
+  stop_config.period = kPeriod;
+  stop_config.stale_limit = kStaleCycles;
+  if (const Status s = loop->stop.configure(stop_config); !s.ok()) return 1;
+
+  const double duration = opt.duration > 0.0 ? opt.duration : trajectory->end_time() - loop->t0 + 0.5;
+  ExecutiveConfig config;
+  config.period = std::chrono::milliseconds(1);
+  config.watchdog_cycles = kWatchdogCycles;
+  config.max_cycles = static_cast<std::uint64_t>(std::llround(duration / kPeriod));
+  if (opt.stop_after_overruns > 0) {
+    config.overrun_policy = OverrunPolicy::StopAfterConsecutive;
+    config.max_consecutive_overruns = opt.stop_after_overruns;
+  }
+  auto executive = std::make_unique<Executive>(clock, Schedule<Loop>{kTasks, safe_state});
+  if (const Status s = executive->init(config); !s.ok()) {
+    std::fprintf(stderr, "spb run: executive configuration: %s\n", to_string(s.error()));
+    return 1;
+  }
+
+  // Non-RT threads first, so they inherit neither the CPU pin nor SCHED_FIFO.
+  std::FILE* log = nullptr;
+  std::unique_ptr<Writer> writer;
+  if (loop->log) {
+    log = std::fopen(opt.log.c_str(), "w");
+    if (log == nullptr || std::fputs(kLogHeader, log) < 0) {
+      std::fprintf(stderr, "spb run: cannot write '%s': %s\n", opt.log.c_str(), std::strerror(errno));
+      if (log != nullptr) std::fclose(log);
+      return 1;
+    }
+    writer = std::make_unique<Writer>(g_ring, log, format_record);
+    if (!writer->start().ok()) {
+      std::fprintf(stderr, "spb run: cannot start the telemetry thread\n");
+      std::fclose(log);
+      return 1;
+    }
+  }
+  std::atomic<bool> done{false};
+  std::thread progress;
+  const bool terminal = isatty(STDOUT_FILENO) == 1;
+  if (terminal) {
+    progress = std::thread([&] {
+      const int n = trajectory->size();
+      while (!done.load()) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(200));
+        const double elapsed = static_cast<double>(loop->cycle.load(std::memory_order_relaxed)) * kPeriod;
+        std::printf("\r\033[K%7.1f / %.1f s   waypoint %d/%d", elapsed, duration,
+                    loop->waypoint.load(std::memory_order_relaxed) + 1, n);
+        std::fflush(stdout);
+      }
+      std::printf("\r\033[K");
+      std::fflush(stdout);
+    });
+  }
+
+  port::linux_::RtReport rt_report;
+  if (opt.rt) {
+    port::linux_::RtOptions rt;
+    rt.lock_memory = true;
+    rt.prefault_stack = kRtStackPrefault;
+    rt.timer_slack_1ns = true;
+    rt.cpu = opt.cpu;
+    rt.fifo_priority = kRtPriority;
+    rt_report = port::linux_::apply_rt_setup(rt);
+    const port::linux_::RtReport& report = rt_report;
+    const int failures = port::linux_::print_rt_failures(
+        report, stderr, opt.require_rt ? "spb run: error: real-time setup: " : "spb run: warning: real-time setup: ");
+    if (failures > 0 && opt.require_rt) {
+      done.store(true);
+      if (progress.joinable()) progress.join();
+      if (writer) (void)writer->stop();
+      if (log != nullptr) std::fclose(log);
+      return 1;
+    }
+    if (failures > 0) std::fprintf(stderr, "spb run: continuing without it (--require-rt makes this fatal)\n");
+  } else if (opt.cpu >= 0) {
+    port::linux_::RtOptions rt;
+    rt.cpu = opt.cpu;
+    const auto report = port::linux_::apply_rt_setup(rt);
+    (void)port::linux_::print_rt_failures(report, stderr, "spb run: warning: ");
+  }
+
+  g_executive.store(executive.get());
+  install_signal_handlers();
+  const Result<ExecutiveReport> result = executive->run(*loop);
+  g_executive.store(nullptr);
+
+  done.store(true);
+  if (progress.joinable()) progress.join();
+  Status log_status;
+  if (writer) {
+    log_status = writer->stop();
+    if (std::fclose(log) != 0) log_status = Error::IoError;
+  }
+  if (!result.ok()) {
+    std::fprintf(stderr, "spb run: executive: %s\n", to_string(result.error()));
+    return 1;
+  }
+  const ExecutiveReport& r = result.value();
+  std::printf("ended: %s", to_string(r.reason));
+  if (r.reason == StopReason::Request && g_signal != 0) std::printf(" (%s)", g_signal == SIGINT ? "SIGINT" : "SIGTERM");
+  std::printf(" at cycle %" PRIu64 "; safe stop %" PRIu64 " cycles, drives %s\n", r.stop_cycle,
+              r.last_cycle - r.stop_cycle,
+              drives.status().state == hal::DriveState::Disabled ? "disabled" : "NOT disabled");
+  std::printf("cycles: %" PRIu64 " run, %" PRIu64 " releases skipped; overruns: %" PRIu64 " (max %u in a row)\n",
+              r.cycles_run, r.skipped_releases, r.overruns, r.max_consecutive_overruns);
+  print_latency("release jitter", executive->jitter().summary());
+  print_latency("execution time", executive->execution().summary());
+  if (loop->log) {
+    std::printf("telemetry: %" PRIu64 " records written to %s, %zu dropped\n", writer->written(), opt.log.c_str(),
+                g_ring.dropped());
+  } else {
+    std::printf("telemetry: off (no --log)\n");
+  }
+  std::printf("real-time:");
+  bool any_step = false;
+  for (const auto& step : rt_report.steps) {
+    if (!step.requested) continue;
+    std::printf("%s %s %s", any_step ? "," : "", port::linux_::to_string(step.step), step.status.ok() ? "ok" : "FAILED");
+    any_step = true;
+  }
+  std::printf("%s\n", any_step ? "" : " off (no --rt)");
+  if (!log_status.ok()) {
+    std::fprintf(stderr, "spb run: writing '%s' failed: %s\n", opt.log.c_str(), to_string(log_status.error()));
+    return 1;
+  }
+  return r.reason == StopReason::Completed || r.reason == StopReason::Request ? 0 : 1;
+}
+
+}  // namespace spb::app
