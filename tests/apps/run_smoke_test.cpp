@@ -1,0 +1,106 @@
+// spb run in real time on Linux (2 s at 1 kHz against the simulated arm). Behaviour only, never
+// latency: cycles counted, one telemetry line per executed cycle, nothing dropped silently,
+// the safe stop disables the drives, SIGTERM stops cleanly, bad usage is exit 2.
+
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cinttypes>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "support/run_command.hpp"
+
+namespace {
+
+using spb::test::run_command;
+using spb::test::spb_program;
+
+std::uint64_t number_after(const std::string& text, const std::string& key) {
+  const auto at = text.find(key);
+  if (at == std::string::npos) return UINT64_MAX;
+  return std::strtoull(text.c_str() + at + key.size(), nullptr, 10);
+}
+
+std::size_t line_count(const std::string& text) {
+  std::size_t n = 0;
+  for (char c : text) n += c == '\n' ? 1U : 0U;
+  return n;
+}
+
+TEST(RunSmoke, TwoSecondsAtOneKilohertzCompleteWithFullTelemetry) {
+  const std::string dir = spb::test::scratch_dir("run_smoke");
+  const std::string log = dir + "/run.csv";
+  const auto r = run_command(spb_program() + " run --task screw --drives sim --duration 2 --log " + log);
+  ASSERT_EQ(r.exit_status, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("ended: completed at cycle 2000"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("drives disabled"), std::string::npos) << r.out;
+  const std::uint64_t cycles = number_after(r.out, "cycles: ");
+  const std::uint64_t skipped = number_after(r.out, " run, ");
+  // 2000 control cycles plus the safe-stop ramp, minus releases skipped by overruns.
+  ASSERT_NE(cycles, UINT64_MAX) << r.out;
+  EXPECT_GT(cycles + skipped, 2000U);
+  const std::uint64_t written = number_after(r.out, "telemetry: ");
+  EXPECT_EQ(written, cycles) << r.out;
+  EXPECT_NE(r.out.find("written to " + log + ", 0 dropped"), std::string::npos) << r.out;
+  const std::string csv = spb::test::read_file(log);
+  ASSERT_EQ(line_count(csv), cycles + 1) << "header + one line per executed cycle";
+  EXPECT_EQ(csv.rfind("cycle,t,jitter_us", 0), 0U);
+  // The last line is the disabled state (2) with a zero command.
+  const auto last = csv.rfind('\n', csv.size() - 2);
+  const std::string tail = csv.substr(last + 1);
+  int field = 0;
+  std::size_t pos = 0;
+  for (; field < 4; ++field) pos = tail.find(',', pos) + 1;
+  EXPECT_EQ(tail[pos], '2') << tail;
+  // Progress line only on a terminal: never when piped.
+  EXPECT_EQ(r.out.find('\r'), std::string::npos);
+}
+
+TEST(RunSmoke, SigtermEntersTheSafeStopAndExitsCleanly) {
+  const std::string dir = spb::test::scratch_dir("run_sigterm");
+  const std::string log = dir + "/run.csv";
+  const std::string out = dir + "/out.txt";
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    std::FILE* f = std::freopen(out.c_str(), "w", stdout);
+    (void)f;
+    const std::string program = spb_program();
+    execl(program.c_str(), program.c_str(), "run", "--task", "screw", "--drives", "sim", "--duration", "30",
+          "--log", log.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // Let it start (start-up includes finding the start configuration), then ask it to stop.
+  for (int i = 0; i < 600; ++i) {
+    usleep(50 * 1000);
+    if (line_count(spb::test::read_file(log)) > 300) break;
+  }
+  ASSERT_EQ(kill(child, SIGTERM), 0);
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status)) << "killed instead of a clean exit";
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  const std::string text = spb::test::read_file(out);
+  EXPECT_NE(text.find("ended: stop requested (SIGTERM)"), std::string::npos) << text;
+  EXPECT_NE(text.find("drives disabled"), std::string::npos) << text;
+  const std::uint64_t cycles = number_after(text, "cycles: ");
+  EXPECT_LT(cycles, 30000U);
+  EXPECT_EQ(line_count(spb::test::read_file(log)), cycles + 1);
+}
+
+TEST(RunSmoke, UsageErrorsExitTwoWithOneLine) {
+  for (const char* args : {" run --task screw", " run --task screw --drives warp", " run --drives sim",
+                           " run --task screw --drives sim --duration -1"}) {
+    const auto r = run_command(spb_program() + args);
+    EXPECT_EQ(r.exit_status, 2) << args;
+    EXPECT_EQ(line_count(r.err), 1U) << args << ": " << r.err;
+  }
+  const auto unknown = run_command(spb_program() + " run --task screw --drives warp");
+  EXPECT_NE(unknown.err.find("unknown drives 'warp' (available: sim"), std::string::npos) << unknown.err;
+}
+
+}  // namespace
