@@ -4,7 +4,8 @@
 // waypoints, 1e-12 rad steps, exact 180 degree steps and q / -q neighbours mixed in; waypoint
 // counts are mostly small with some at full capacity; blends are random within what NOTES 7
 // allows, up to 99.9 % of the room. Float tolerances (Tolerances<float>): |q| within 1e-6,
-// continuity checked over 2.5e-4 s steps with 2e-5 slack, derivatives within 2e-2 relative.
+// continuity checked over 2.5e-4 s steps with 2e-5 slack, derivatives within 2e-2 relative
+// beyond a round-off floor of 1e-4/tb_min (omega) and 1e-4/tb_min^2 (alpha).
 #include <gtest/gtest.h>
 
 #include <cstdio>
