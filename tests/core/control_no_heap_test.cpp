@@ -1,0 +1,55 @@
+// No heap in the control step: many cycles of trajectory sampling, forward kinematics,
+// Jacobian, damped pseudo-inverse and limits (double and float), counted by the allocation
+// hooks and guarded by Eigen's runtime no-malloc check.
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <array>
+
+#include "alloc_counter.hpp"
+#include "spb/lwa4d.hpp"
+#include "spb/trajectory.hpp"
+#include "spb/workspace_controller.hpp"
+
+namespace {
+
+template <class Scalar>
+void run_cycles() {
+  using Vector7 = Eigen::Matrix<Scalar, 7, 1>;
+  const auto chain = spb::lwa4d_chain<Scalar>();
+  spb::WorkspaceController<7, Scalar> controller(chain);
+  ASSERT_TRUE(controller.configure({}, spb::lwa4d_limits<Scalar>(), spb::lwa4d_nominal<Scalar>()).ok());
+  Vector7 phi = spb::lwa4d_nominal<Scalar>();
+  const spb::Pose<Scalar> p0 = chain.forward_kinematics(phi);
+  std::array<spb::Waypoint<Scalar>, 3> w;
+  for (int i = 0; i < 3; ++i) {
+    auto& wp = w[static_cast<std::size_t>(i)];
+    wp.t = Scalar(i);
+    wp.tb = Scalar(0.4);
+    wp.x = p0.x + Eigen::Matrix<Scalar, 3, 1>(Scalar(0.05) * Scalar(i), Scalar(0), Scalar(-0.03) * Scalar(i));
+    wp.q = Eigen::Quaternion<Scalar>(Eigen::AngleAxis<Scalar>(Scalar(0.3) * Scalar(i), Eigen::Matrix<Scalar, 3, 1>::UnitZ())) * p0.q;
+  }
+  spb::Trajectory<8, Scalar> trajectory;
+  ASSERT_TRUE(trajectory.generate(w).ok());
+  spb::TrajectoryCursor cursor;
+  typename spb::WorkspaceController<7, Scalar>::Command cmd;
+  spb::test::AllocationCounter allocations;
+  Eigen::internal::set_is_malloc_allowed(false);
+  int failures = 0;
+  for (int k = 0; k < 3000; ++k) {
+    const Scalar t = Scalar(k) * Scalar(0.001);
+    const spb::Sample<Scalar> ref = trajectory.sample(t, cursor);
+    if (!controller.step(ref, phi, cmd).ok()) ++failures;
+    phi += cmd.velocity * Scalar(0.001);
+  }
+  Eigen::internal::set_is_malloc_allowed(true);
+  EXPECT_EQ(allocations.count(), 0u);
+  EXPECT_EQ(failures, 0);
+  EXPECT_LT(cmd.position_error, Scalar(1e-3));
+}
+
+TEST(ControlNoHeap, DoubleControlStepAllocatesNothing) { run_cycles<double>(); }
+TEST(ControlNoHeap, FloatControlStepAllocatesNothing) { run_cycles<float>(); }
+
+}  // namespace
