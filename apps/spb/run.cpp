@@ -77,7 +77,8 @@ Exit status: 0 completed or stopped on request, 1 a fault stopped it or a runtim
 )";
 
 // The drive back-ends `--drives` accepts. A new back-end (CANopen: --drives canopen --iface
-// IFACE) adds its name here and its construction in make_drives().
+// IFACE) adds its name here, its check in parse_options() and its construction where
+// run_main() says "--drives".
 constexpr const char* kDriveNames = "sim";
 
 struct RunOptions {
@@ -326,10 +327,22 @@ void install_signal_handlers() {
   sigaction(SIGTERM, &action, nullptr);
 }
 
-void print_latency(const char* name, const LatencySummary& s) {
-  const auto us = [](std::chrono::nanoseconds d) { return static_cast<double>(d.count()) / 1e3; };
-  std::printf("%-20s min %8.1f  p50 %8.1f  p99 %8.1f  max %8.1f  (us, %" PRIu64 " cycles)\n", name, us(s.min),
-              us(s.p50), us(s.p99), us(s.max), s.count);
+// One statistics line; a quantile past the histogram's range prints as "> range".
+void print_latency(const char* name, const Executive::Histogram& h) {
+  const LatencySummary s = h.summary();
+  const double range_us = static_cast<double>(h.bin_width().count()) * static_cast<double>(h.bins()) / 1e3;
+  const auto field = [&](double q, std::chrono::nanoseconds d) {
+    const auto beyond = static_cast<double>(h.overflow()) > (1.0 - q) * static_cast<double>(s.count);
+    if (beyond) {
+      std::printf("  p%02d >%7.0f", static_cast<int>(q * 100.0 + 0.5), range_us);
+    } else {
+      std::printf("  p%02d %8.1f", static_cast<int>(q * 100.0 + 0.5), static_cast<double>(d.count()) / 1e3);
+    }
+  };
+  std::printf("%-16s min %8.1f", name, static_cast<double>(s.min.count()) / 1e3);
+  field(0.50, s.p50);
+  field(0.99, s.p99);
+  std::printf("  max %8.1f  (us, %" PRIu64 " cycles)\n", static_cast<double>(s.max.count()) / 1e3, s.count);
 }
 
 // Loads the waypoints (file or built-in task) and generates the trajectory; -1 or exit status.
@@ -387,7 +400,7 @@ int run_main(int argc, char** argv) {
     std::fprintf(stderr, "spb run: controller configuration: %s\n", to_string(s.error()));
     return 1;
   }
-  // --drives: one back-end per name of kDriveNames.
+  // --drives: construct the back-end named by opt.drives (only "sim" so far) as `drives`.
   auto arm = std::make_unique<port::sim::KinematicArm>(start.phi);
   Drives& drives = *arm;
   if (const Status s = drives.enable(); !s.ok()) {
@@ -510,8 +523,8 @@ int run_main(int argc, char** argv) {
               drives.status().state == hal::DriveState::Disabled ? "disabled" : "NOT disabled");
   std::printf("cycles: %" PRIu64 " run, %" PRIu64 " releases skipped; overruns: %" PRIu64 " (max %u in a row)\n",
               r.cycles_run, r.skipped_releases, r.overruns, r.max_consecutive_overruns);
-  print_latency("release jitter", executive->jitter().summary());
-  print_latency("execution time", executive->execution().summary());
+  print_latency("release jitter", executive->jitter());
+  print_latency("execution time", executive->execution());
   if (loop->log) {
     std::printf("telemetry: %" PRIu64 " records written to %s, %zu dropped\n", writer->written(), opt.log.c_str(),
                 g_ring.dropped());

@@ -55,6 +55,8 @@ class LatencyHistogram {
   }
 
   [[nodiscard]] constexpr std::uint64_t count() const noexcept { return count_; }
+  /// Number of linear bins; bins() * bin_width() is the range resolved below the overflow bin.
+  [[nodiscard]] static constexpr std::size_t bins() noexcept { return Bins; }
   /// Samples at or past Bins * bin_width.
   [[nodiscard]] constexpr std::uint64_t overflow() const noexcept { return overflow_; }
   [[nodiscard]] constexpr std::chrono::nanoseconds bin_width() const noexcept {
