@@ -34,13 +34,18 @@ spb::Status SysTickClock::start() noexcept {
   st.rvr = reload_ - 1U;
   st.cvr = 0;
   g_interrupts = 0;
+  last_ticks_ = 0;
   st.csr = kCsrEnable | kCsrTickInt | kCsrCoreClock;
+  // The cleared counter reads 0 until it loads the reload value on the next clock; counting
+  // from then keeps now() monotonic (that first load raises no interrupt).
+  while (st.cvr == 0U) {
+  }
   return {};
 }
 
 std::uint32_t SysTickClock::interrupts() const noexcept { return g_interrupts; }
 
-std::uint64_t SysTickClock::core_ticks() const noexcept {
+std::uint64_t SysTickClock::core_ticks() noexcept {
   auto& st = systick();
   std::uint32_t count = 0;
   std::uint32_t value = 0;
@@ -56,7 +61,15 @@ std::uint64_t SysTickClock::core_ticks() const noexcept {
   if ((icsr & kIcsrPendSt) != 0U && value > reload_ / 2U) {
     ++count;
   }
-  return static_cast<std::uint64_t>(count) * reload_ + (reload_ - 1U - value);
+  std::uint64_t ticks = static_cast<std::uint64_t>(count) * reload_ + (reload_ - 1U - value);
+  // The interrupt can also become pending a few cycles after the reload is visible in the
+  // counter (QEMU raises it at the end of a translation block): then the time seems to step
+  // back by one period, which is the one not yet counted.
+  if (ticks < last_ticks_) {
+    ticks += reload_;
+  }
+  last_ticks_ = ticks;
+  return ticks;
 }
 
 spb::hal::Nanoseconds SysTickClock::do_now() noexcept {

@@ -23,8 +23,9 @@ class SysTickClock final : public spb::hal::Clock {
   /// period does not fit the 24-bit counter.
   spb::Status start() noexcept;
   /// Core-clock cycles since start(), as counted by SysTick (under QEMU -icount: virtual
-  /// time, i.e. instructions times 2^shift ns). Real-time safe.
-  [[nodiscard]] std::uint64_t core_ticks() const noexcept;
+  /// time, i.e. instructions times 2^shift ns). Monotonic. Call from one context only (not
+  /// from an interrupt handler as well). Real-time safe.
+  [[nodiscard]] std::uint64_t core_ticks() noexcept;
   /// Number of SysTick interrupts since start(). Real-time safe.
   [[nodiscard]] std::uint32_t interrupts() const noexcept;
   /// Core clock frequency (Hz).
@@ -38,6 +39,7 @@ class SysTickClock final : public spb::hal::Clock {
 
   std::uint32_t core_hz_;
   std::uint32_t reload_;
+  std::uint64_t last_ticks_ = 0;
 };
 
 }  // namespace spb::port::cortex_m
