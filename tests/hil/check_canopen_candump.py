@@ -1,0 +1,141 @@
+#!/usr/bin/env python3
+"""Independent check of a `candump -L` log of an spb CANopen start-up and run.
+
+Checks, per node: NMT reset communication, boot-up, SDO requests each answered before the
+next and never aborted, the CiA 301 PDO mapping order (disable, count 0, entries, count,
+enable) with the expected entries, NMT start after the last SDO; then the SYNC period, and
+the PDO lengths and contents (controlwords, statuswords, mode display). Exit 0 when all
+hold, 1 with one line per failure otherwise. Written from the CiA 301/402 texts, not from
+spb's code.
+"""
+import argparse
+import statistics
+import sys
+
+EXPECTED_MAPPING = {
+    0x1600: (0x1400, 0x200, [0x60400010, 0x60420010, 0x60C10120]),
+    0x1A00: (0x1800, 0x180, [0x60410010, 0x60610008]),
+    0x1A02: (0x1802, 0x380, [0x60640020, 0x606C0020]),
+}
+CONTROLWORDS = {0x0000, 0x0002, 0x0006, 0x0007, 0x000F, 0x010F, 0x0080}
+
+
+def parse(path):
+    frames = []
+    with open(path) as f:
+        for line in f:
+            parts = line.split()
+            if len(parts) != 3 or "#" not in parts[2]:
+                continue
+            t = float(parts[0].strip("()"))
+            ident, data = parts[2].split("#", 1)
+            if data.startswith("R"):
+                continue
+            frames.append((t, int(ident, 16), bytes.fromhex(data)))
+    return frames
+
+
+def le(b):
+    return int.from_bytes(b, "little")
+
+
+def check_node(frames, node, failures):
+    def fail(msg):
+        failures.append(f"node {node}: {msg}")
+
+    reset = next((i for i, (_, c, d) in enumerate(frames) if c == 0 and d == bytes([0x82, node])), None)
+    if reset is None:
+        return fail("no NMT reset communication")
+    boot = next((i for i in range(reset, len(frames)) if frames[i][1] == 0x700 + node and frames[i][2] == b"\x00"), None)
+    if boot is None:
+        return fail("no boot-up after NMT reset communication")
+    start = next((i for i in range(boot, len(frames)) if frames[i][1] == 0 and frames[i][2] == bytes([0x01, node])), None)
+    if start is None:
+        return fail("no NMT start")
+    writes = []
+    pending = None
+    for _, cob, d in frames[boot:start]:
+        if cob == 0x600 + node:
+            if pending is not None:
+                fail(f"SDO request {d.hex()} sent before the answer to {pending.hex()}")
+            pending = d
+            if d[0] & 0xE0 == 0x20 and d[0] & 0x02:
+                size = 4 - ((d[0] >> 2) & 3) if d[0] & 1 else 4
+                writes.append((le(d[1:3]), d[3], le(d[4:4 + size])))
+        elif cob == 0x580 + node:
+            if d[0] == 0x80:
+                fail(f"SDO abort {le(d[4:8]):08x} for {le(d[1:3]):04x}:{d[3]}")
+            pending = None
+    if pending is not None:
+        fail("NMT start before the last SDO answer")
+    for mapping, (comm, base, entries) in EXPECTED_MAPPING.items():
+        seq = [(i, s, v) for (i, s, v) in writes if i in (mapping, comm)]
+        expected = [(comm, 1, 0x80000000 | (base + node)), (mapping, 0, 0)]
+        expected += [(mapping, k + 1, e) for k, e in enumerate(entries)]
+        expected += [(mapping, 0, len(entries)), (comm, 2, 1), (comm, 1, base + node)]
+        if seq != expected:
+            fail(f"PDO {mapping:04x} sequence {[(hex(i), s, hex(v)) for i, s, v in seq]} != CiA 301 order")
+    if (0x6060, 0, 2) not in writes and (0x6060, 0, 7) not in writes:
+        fail("mode of operation never written")
+    return start
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("log")
+    ap.add_argument("--nodes", default="3-9")
+    ap.add_argument("--sync-period-ms", type=float, default=4.0)
+    args = ap.parse_args()
+    lo, hi = (int(x) for x in args.nodes.split("-"))
+    nodes = range(lo, hi + 1)
+    frames = parse(args.log)
+    failures = []
+    starts = [check_node(frames, n, failures) for n in nodes]
+    syncs = [t for t, c, d in frames if c == 0x080 and len(d) == 0]
+    if len(syncs) < 100:
+        failures.append(f"only {len(syncs)} SYNC frames")
+    else:
+        gaps = [(b - a) * 1e3 for a, b in zip(syncs, syncs[1:])]
+        median = statistics.median(gaps)
+        within = sum(1 for g in gaps if abs(g - args.sync_period_ms) <= 1.0) / len(gaps)
+        print(f"SYNC: {len(syncs)} frames, median period {median:.3f} ms, "
+              f"{within * 100:.1f} % within 1 ms of {args.sync_period_ms} ms, max {max(gaps):.3f} ms")
+        if abs(median - args.sync_period_ms) > 0.1 * args.sync_period_ms:
+            failures.append(f"median SYNC period {median:.3f} ms")
+        if within < 0.9:
+            failures.append(f"only {within * 100:.1f} % of SYNC periods within 1 ms")
+    enabled = {n: False for n in nodes}
+    for t, cob, d in frames:
+        n = cob & 0x7F
+        if n not in enabled:
+            continue
+        kind = cob & 0x780
+        if kind == 0x200:
+            if len(d) != 8:
+                failures.append(f"RPDO of node {n} has {len(d)} bytes")
+            elif le(d[0:2]) not in CONTROLWORDS:
+                failures.append(f"RPDO of node {n}: controlword {le(d[0:2]):04x}")
+            elif not enabled[n] and le(d[2:4]) != 0:
+                failures.append(f"node {n}: non-zero vl target before Operation Enabled")
+        elif kind == 0x180:
+            if len(d) != 3:
+                failures.append(f"TPDO1 of node {n} has {len(d)} bytes")
+                continue
+            sw = le(d[0:2])
+            if sw & 0x6F == 0x27:
+                enabled[n] = True
+                if d[2] not in (2, 7):
+                    failures.append(f"node {n}: enabled with mode display {d[2]}")
+        elif kind == 0x380 and len(d) != 8:
+            failures.append(f"TPDO3 of node {n} has {len(d)} bytes")
+    for n, e in enabled.items():
+        if not e:
+            failures.append(f"node {n} never reported Operation Enabled")
+    for f in failures[:50]:
+        print("FAIL", f)
+    print(f"{len(frames)} frames checked, {len(failures)} failures")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
