@@ -5,10 +5,13 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <iterator>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "spb/commands.hpp"
+#include "spb/time_parameterization.hpp"
 #include "spb/trajectory.hpp"
 #include "spb/waypoint_csv.hpp"
 
@@ -17,8 +20,11 @@ namespace {
 
 constexpr int kPlanCapacity = 256;
 using PlanTrajectory = Trajectory<kPlanCapacity, double>;
+using PlanTiming = TimeParameterization<kPlanCapacity, double>;
 
 constexpr const char* kPlanHelp = R"(usage: spb plan WAYPOINTS.csv [--rate HZ] [-o OUT.csv] [--summary]
+                [--max-speed V --max-accel A --max-angular-speed W --max-angular-accel B]
+                [--emit-waypoints FILE]
 
 Samples the spherical parabolic blend trajectory through the waypoints, from the first
 waypoint's time to the last one's inclusive, at HZ samples per second (default 1000).
@@ -30,6 +36,10 @@ waypoint per line. '#' starts a comment line; blank lines are skipped.
          t_j + tb_j/2 <= t_k - tb_k/2 (the first and last blends lie wholly inside [t0, tn])
   x,y,z  tool position in the world frame (m)
   qw..qz tool orientation, unit Hamilton quaternion (normalised if within 1e-6 of unit norm)
+Without t and tb columns the times come from limits (the fastest timing found that keeps
+|v|, |a|, |omega|, |d omega/dt| within them at every instant), given as options or in a
+comment line of the file, options winning:
+  # limits: max-speed=0.25 max-accel=0.5 max-angular-speed=0.8 max-angular-accel=2
 
 Output (CSV, full double precision), one row per sample:
   t,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,ax,ay,az,dwx,dwy,dwz,region,index
@@ -41,6 +51,11 @@ Options:
   --rate HZ     samples per second (default 1000)
   -o FILE       write the samples to FILE instead of standard output
   --summary     print a short summary instead of the samples (unless -o is given)
+  --max-speed V           linear speed limit (m/s)
+  --max-accel A           linear acceleration limit (m/s^2)
+  --max-angular-speed W   angular speed limit (rad/s)
+  --max-angular-accel B   angular acceleration limit (rad/s^2)
+  --emit-waypoints FILE   write the timed waypoints (t,tb,x,y,z,qw,qx,qy,qz) to FILE
 
 Exit status: 0 success, 2 invalid input or usage (one line on stderr: FILE:LINE: problem),
 1 output error.
@@ -65,7 +80,59 @@ struct PlanOptions {
   std::string output;
   double rate = 1000.0;
   bool summary = false;
+  std::string emit_waypoints;
+  // Limits from the options; NaN when not given.
+  double limits[4] = {NAN, NAN, NAN, NAN};
 };
+
+// Option and "# limits:" key names, in the order of PlanOptions::limits.
+constexpr const char* kLimitNames[4] = {"max-speed", "max-accel", "max-angular-speed", "max-angular-accel"};
+
+bool parse_limit(const char* text, double& out) {
+  char* end = nullptr;
+  out = text != nullptr ? std::strtod(text, &end) : 0.0;
+  return text != nullptr && end != text && *end == '\0' && std::isfinite(out) && out > 0.0;
+}
+
+// Fills the limits not given as options from a "# limits: key=value ..." comment line.
+// Returns false with `error` set when the line is malformed.
+bool limits_from_comments(const WaypointFile& file, double (&limits)[4], InputError& error) {
+  for (const CsvComment& c : file.comments) {
+    if (c.text.rfind("limits:", 0) != 0) continue;
+    std::string rest = c.text.substr(7);
+    std::replace(rest.begin(), rest.end(), ',', ' ');
+    std::size_t pos = 0;
+    while ((pos = rest.find_first_not_of(" \t", pos)) != std::string::npos) {
+      const std::size_t stop = rest.find_first_of(" \t", pos);
+      const std::string item = rest.substr(pos, stop == std::string::npos ? std::string::npos : stop - pos);
+      pos = stop == std::string::npos ? rest.size() : stop;
+      const std::size_t eq = item.find('=');
+      const std::string key = item.substr(0, eq);
+      int k = 0;
+      while (k < 4 && key != kLimitNames[k]) ++k;
+      double value = 0;
+      if (eq == std::string::npos || k == 4 || !parse_limit(item.c_str() + eq + 1, value)) {
+        error = {file.path, c.line, "limits: expected key=value with key max-speed, max-accel, "
+                                    "max-angular-speed or max-angular-accel and value > 0, got '" + item + "'"};
+        return false;
+      }
+      if (std::isnan(limits[k])) limits[k] = value;
+    }
+  }
+  return true;
+}
+
+// Writes timed waypoints in the format spb plan reads. Returns false on an output error.
+bool write_waypoints(const std::string& path, const std::vector<Waypoint<double>>& waypoints) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (f == nullptr) return false;
+  std::fputs("t,tb,x,y,z,qw,qx,qy,qz\n", f);
+  for (const Waypoint<double>& w : waypoints) {
+    std::fprintf(f, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", w.t, w.tb, w.x.x(), w.x.y(),
+                 w.x.z(), w.q.w(), w.q.x(), w.q.y(), w.q.z());
+  }
+  return std::fclose(f) == 0;
+}
 
 // Returns -1 to continue, or an exit status.
 int parse_options(int argc, char** argv, PlanOptions& o) {
@@ -88,6 +155,16 @@ int parse_options(int argc, char** argv, PlanOptions& o) {
       o.output = v;
     } else if (arg == "--summary") {
       o.summary = true;
+    } else if (arg == "--emit-waypoints") {
+      const char* v = value();
+      if (v == nullptr) return usage_error("--emit-waypoints needs a file name");
+      o.emit_waypoints = v;
+    } else if (const auto* name = std::find_if(std::begin(kLimitNames), std::end(kLimitNames),
+                                               [&](const char* n) { return arg == std::string("--") + n; });
+               name != std::end(kLimitNames)) {
+      if (!parse_limit(value(), o.limits[name - std::begin(kLimitNames)])) {
+        return usage_error(arg + " needs a finite number > 0");
+      }
     } else if (!arg.empty() && arg[0] == '-') {
       return usage_error("unknown option '" + arg + "'");
     } else if (o.input.empty()) {
@@ -122,8 +199,32 @@ int plan_main(int argc, char** argv) {
     return 2;
   }
   if (!file.has_times) {
-    std::fprintf(stderr, "%s: the file has no t and tb columns\n", opt.input.c_str());
-    return 2;
+    if (!limits_from_comments(file, opt.limits, error)) {
+      std::fprintf(stderr, "%s\n", error.to_string().c_str());
+      return 2;
+    }
+    for (int k = 0; k < 4; ++k) {
+      if (std::isnan(opt.limits[k])) {
+        std::fprintf(stderr, "%s: the file has no t and tb columns and no %s limit (--%s or # limits:)\n",
+                     opt.input.c_str(), kLimitNames[k], kLimitNames[k]);
+        return 2;
+      }
+    }
+    const MotionLimits<double> limits{opt.limits[0], opt.limits[1], opt.limits[2], opt.limits[3]};
+    std::vector<PoseWaypoint<double>> poses(file.waypoints.size());
+    for (std::size_t i = 0; i < poses.size(); ++i) {
+      poses[i].x = file.waypoints[i].x;
+      poses[i].q = file.waypoints[i].q;
+    }
+    auto timing = std::make_unique<PlanTiming>();
+    if (const Status s = timing->compute(poses, limits, file.waypoints); !s.ok()) {
+      std::fprintf(stderr, "%s\n", describe_status(file, s).to_string().c_str());
+      return 2;
+    }
+  }
+  if (!opt.emit_waypoints.empty() && !write_waypoints(opt.emit_waypoints, file.waypoints)) {
+    std::fprintf(stderr, "spb plan: cannot write '%s': %s\n", opt.emit_waypoints.c_str(), std::strerror(errno));
+    return 1;
   }
   auto trajectory = std::make_unique<PlanTrajectory>();
   if (const Status s = trajectory->generate(file.waypoints); !s.ok()) {
