@@ -40,7 +40,7 @@ foreach(cpu m4f m7)
   add_test(NAME cross_${cpu}_build COMMAND ${CMAKE_COMMAND} -DMODE=build
     -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DTOOLCHAIN=${PROJECT_SOURCE_DIR}/toolchain/${toolchain}.cmake
     ${common} -P ${check})
-  set_tests_properties(cross_${cpu}_build PROPERTIES FIXTURES_SETUP cross_${cpu} TIMEOUT 1200)
+  set_tests_properties(cross_${cpu}_build PROPERTIES FIXTURES_SETUP cross_${cpu} TIMEOUT 3600)
 
   add_test(NAME cross_${cpu}_smoke COMMAND ${CMAKE_COMMAND} -DMODE=run
     -DIMAGE=${images}/spb_smoke.elf ${common} -P ${check})

@@ -9,7 +9,8 @@
 //    with status 72. Eigen's fixed-size decompositions keep such calls on fallback paths that
 //    never run for small fixed sizes (SelfAdjointEigenSolver<6x6> only calls aligned_malloc
 //    for a null buffer or blocks of 48+); those paths stay linkable and die loudly if reached.
-// operator new and exceptions are neither: tests/cross checks with nm that no _Znwj, _Znaj,
+// libstdc++'s operator new and exceptions reach newlib's allocator and fail the link too;
+// tests/cross also checks with nm that no _Znwj, _Znaj,
 // __cxa_throw or __cxa_allocate_exception is in an image.
 
 #include <cstddef>
