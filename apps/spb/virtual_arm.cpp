@@ -11,6 +11,7 @@
 #include <array>
 #include <atomic>
 #include <cerrno>
+#include <cmath>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -30,8 +31,9 @@ using Clock = std::chrono::steady_clock;
 
 constexpr const char* kUsage =
     "usage: spb virtual-arm --iface IFACE [--nodes N] [--first-node ID] [--duration S]\n"
-    "                       [FAULT...]\n"
+    "                       [--initial-deg A,B,...] [FAULT...]\n"
     "Simulates PRL+-like CiA 402 drives (node ids ID..ID+N-1, default 3..9) on IFACE.\n"
+    "--initial-deg sets the joints' starting positions in degrees (default all 0).\n"
     "Faults (J = joint index from 0, T = seconds after start, D = duration in seconds):\n"
     "  --silent J@T[:D]          node stops talking and listening (for D s, default forever)\n"
     "  --reset J@T               node resets (sends a boot-up message)\n"
@@ -143,6 +145,7 @@ int virtual_arm_main(int argc, char** argv) {
   std::array<int, 8> sdo_mute{};
   std::array<std::pair<int, unsigned long>, 8> sdo_abort{};
   std::size_t mute_count = 0, abort_count = 0;
+  std::array<double, port::sim::VirtualPrlArm::kMaxNodes> initial_deg{};
 
   for (int i = 1; i < argc; ++i) {
     const char* a = argv[i];
@@ -173,6 +176,20 @@ int virtual_arm_main(int argc, char** argv) {
       } else {
         if (n < 2 || n > 120) return bad("must be 2..120");
         config.first_node = static_cast<std::uint8_t>(n);
+      }
+      continue;
+    }
+    if (std::strcmp(a, "--initial-deg") == 0) {
+      const char* p = v;
+      for (std::size_t k = 0; k < initial_deg.size(); ++k) {
+        char* e = nullptr;
+        initial_deg[k] = std::strtod(p, &e);
+        if (e == p || !std::isfinite(initial_deg[k]) || std::abs(initial_deg[k]) > 170.0) {
+          return bad("expected comma-separated degrees within +-170");
+        }
+        if (*e == '\0') break;
+        if (*e != ',') return bad("expected comma-separated degrees");
+        p = e + 1;
       }
       continue;
     }
@@ -262,6 +279,7 @@ int virtual_arm_main(int argc, char** argv) {
     return 1;
   }
   static port::sim::VirtualPrlArm arm(bus, config);
+  for (int i = 0; i < arm.nodes(); ++i) arm.node(i).set_position_mdeg(initial_deg[static_cast<std::size_t>(i)] * 1000.0);
   for (std::size_t i = 0; i < mute_count; ++i) {
     if (sdo_mute[i] < arm.nodes()) arm.node(sdo_mute[i]).set_sdo_mute(true);
   }
