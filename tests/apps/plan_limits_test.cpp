@@ -17,23 +17,8 @@ namespace {
 using spb::test::run_command;
 using spb::test::spb_program;
 
-std::vector<std::string> lines(const std::string& text) {
-  std::vector<std::string> out;
-  std::istringstream in(text);
-  for (std::string l; std::getline(in, l);) out.push_back(l);
-  return out;
-}
-
-std::vector<double> numbers(const std::string& row) {
-  std::vector<double> v;
-  std::istringstream in(row);
-  for (std::string cell; std::getline(in, cell, ',');) {
-    char* end = nullptr;
-    const double d = std::strtod(cell.c_str(), &end);
-    if (end != cell.c_str()) v.push_back(d);
-  }
-  return v;
-}
+using spb::test::lines;
+using spb::test::numbers;
 
 // A square with a turn of the tool at each corner; no t or tb columns.
 const std::string kUntimed =

@@ -19,23 +19,8 @@ const std::string kHeader = "t,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,ax,ay,az,dwx,
 
 std::string fig5() { return std::string(SPB_SOURCE_DIR) + "/examples/fig5.csv"; }
 
-std::vector<std::string> lines(const std::string& text) {
-  std::vector<std::string> out;
-  std::istringstream in(text);
-  for (std::string l; std::getline(in, l);) out.push_back(l);
-  return out;
-}
-
-std::vector<double> numbers(const std::string& row) {
-  std::vector<double> v;
-  std::istringstream in(row);
-  for (std::string cell; std::getline(in, cell, ',');) {
-    char* end = nullptr;
-    const double d = std::strtod(cell.c_str(), &end);
-    if (end != cell.c_str()) v.push_back(d);
-  }
-  return v;
-}
+using spb::test::lines;
+using spb::test::numbers;
 
 // Writes a waypoint file and runs spb plan on it.
 spb::test::CommandResult plan_text(const std::string& text, const std::string& args = "") {

@@ -45,6 +45,24 @@ CommandResult run_command(const std::string& command) {
   return r;
 }
 
+std::vector<std::string> lines(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string l; std::getline(in, l);) out.push_back(l);
+  return out;
+}
+
+std::vector<double> numbers(const std::string& row) {
+  std::vector<double> v;
+  std::istringstream in(row);
+  for (std::string cell; std::getline(in, cell, ',');) {
+    char* end = nullptr;
+    const double d = std::strtod(cell.c_str(), &end);
+    if (end != cell.c_str()) v.push_back(d);
+  }
+  return v;
+}
+
 std::string spb_program() { return std::string(SPB_BINARY_DIR) + "/apps/spb"; }
 
 }  // namespace spb::test

@@ -3,6 +3,7 @@
 // output and standard error. Test-only (uses the shell and temporary files).
 
 #include <string>
+#include <vector>
 
 namespace spb::test {
 
@@ -26,5 +27,11 @@ void write_file(const std::string& path, const std::string& text);
 
 /// Reads a whole file ("" when missing).
 std::string read_file(const std::string& path);
+
+/// The lines of `text`, without their newlines.
+std::vector<std::string> lines(const std::string& text);
+
+/// The numeric cells of one CSV row, in order (non-numeric cells such as words are skipped).
+std::vector<double> numbers(const std::string& row);
 
 }  // namespace spb::test
