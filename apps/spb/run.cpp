@@ -30,7 +30,6 @@
 #include "spb/spsc_ring.hpp"
 #include "spb/tasks.hpp"
 #include "spb/trajectory.hpp"
-#include "spb/waypoint_csv.hpp"
 #include "spb/workspace_controller.hpp"
 
 namespace spb::app {
@@ -44,7 +43,7 @@ constexpr int kRtPriority = 80;
 constexpr std::size_t kRtStackPrefault = 256 * 1024;
 constexpr std::size_t kRingCapacity = 16384;  // 16 s of records at 1 kHz
 
-using RunTrajectory = Trajectory<kDefaultTrajectoryCapacity, double>;
+using RunTrajectory = TaskTrajectory;
 using Controller = WorkspaceController<kLwa4dDofs, double>;
 using Drives = hal::JointDrives<kLwa4dDofs, double>;
 using Stop = SafeStop<kLwa4dDofs, double>;
@@ -345,37 +344,6 @@ void print_latency(const char* name, const Executive::Histogram& h) {
   std::printf("  max %8.1f  (us, %" PRIu64 " cycles)\n", static_cast<double>(s.max.count()) / 1e3, s.count);
 }
 
-// Loads the waypoints (file or built-in task) and generates the trajectory; -1 or exit status.
-int load_trajectory(const RunOptions& opt, RunTrajectory& trajectory) {
-  std::vector<Waypoint<double>> waypoints;
-  WaypointFile file;
-  if (!opt.task.empty()) {
-    if (!builtin_task(opt.task, waypoints)) {
-      std::fprintf(stderr, "spb run: no built-in task '%s' (tasks: %s)\n", opt.task.c_str(), kBuiltinTaskNames);
-      return 2;
-    }
-  } else {
-    InputError error;
-    if (!read_waypoint_csv(opt.input, file, error)) {
-      std::fprintf(stderr, "%s\n", error.to_string().c_str());
-      return 2;
-    }
-    if (!file.has_times) {
-      std::fprintf(stderr, "%s: the file has no t and tb columns\n", opt.input.c_str());
-      return 2;
-    }
-    waypoints = file.waypoints;
-  }
-  if (const Status s = trajectory.generate(waypoints); !s.ok()) {
-    if (opt.task.empty()) {
-      std::fprintf(stderr, "%s\n", describe_status(file, s).to_string().c_str());
-    } else {
-      std::fprintf(stderr, "spb run: task '%s': %s\n", opt.task.c_str(), to_string(s.error()));
-    }
-    return 2;
-  }
-  return -1;
-}
 
 }  // namespace
 
@@ -383,7 +351,7 @@ int run_main(int argc, char** argv) {
   RunOptions opt;
   if (const int status = parse_options(argc, argv, opt); status >= 0) return status;
   auto trajectory = std::make_unique<RunTrajectory>();
-  if (const int status = load_trajectory(opt, *trajectory); status >= 0) return status;
+  if (const int status = load_task_or_file("run", opt.task, opt.input, *trajectory); status >= 0) return status;
 
   const auto chain = lwa4d_chain<double>();
   const Lwa4dVector nominal = lwa4d_nominal<double>();

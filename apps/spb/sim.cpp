@@ -17,7 +17,6 @@
 #include "spb/port/sim/kinematic_arm.hpp"
 #include "spb/tasks.hpp"
 #include "spb/trajectory.hpp"
-#include "spb/waypoint_csv.hpp"
 #include "spb/workspace_controller.hpp"
 
 namespace spb::app {
@@ -25,7 +24,6 @@ namespace {
 
 constexpr double kPeriod = 0.001;
 constexpr long long kPeriodNs = 1'000'000;
-using SimTrajectory = Trajectory<kDefaultTrajectoryCapacity, double>;  // compiled in spb_core
 using Controller = WorkspaceController<kLwa4dDofs, double>;
 
 constexpr const char* kSimHelp = R"(usage: spb sim (WAYPOINTS.csv | --task NAME) [--duration S] [--out DIR]
@@ -251,35 +249,8 @@ int sim_main(int argc, char** argv) {
   SimOptions opt;
   if (const int status = parse_options(argc, argv, opt); status >= 0) return status;
 
-  std::vector<Waypoint<double>> waypoints;
-  WaypointFile file;
-  if (!opt.task.empty()) {
-    if (!builtin_task(opt.task, waypoints)) {
-      std::fprintf(stderr, "spb sim: no built-in task '%s' (tasks: %s)\n", opt.task.c_str(), kBuiltinTaskNames);
-      return 2;
-    }
-  } else {
-    InputError error;
-    if (!read_waypoint_csv(opt.input, file, error)) {
-      std::fprintf(stderr, "%s\n", error.to_string().c_str());
-      return 2;
-    }
-    if (!file.has_times) {
-      std::fprintf(stderr, "%s: the file has no t and tb columns\n", opt.input.c_str());
-      return 2;
-    }
-    waypoints = file.waypoints;
-  }
-  auto trajectory = std::make_unique<SimTrajectory>();
-  if (const Status s = trajectory->generate(waypoints); !s.ok()) {
-    if (opt.task.empty()) {
-      std::fprintf(stderr, "%s\n", describe_status(file, s).to_string().c_str());
-    } else {
-      std::fprintf(stderr, "spb sim: task '%s': %s (waypoint %d)\n", opt.task.c_str(), to_string(s.error()),
-                   static_cast<int>(s.index()));
-    }
-    return 2;
-  }
+  auto trajectory = std::make_unique<TaskTrajectory>();
+  if (const int status = load_task_or_file("sim", opt.task, opt.input, *trajectory); status >= 0) return status;
 
   const auto chain = lwa4d_chain<double>();
   const auto limits = lwa4d_limits<double>();

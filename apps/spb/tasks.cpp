@@ -1,8 +1,10 @@
 #include "spb/tasks.hpp"
 
 #include <Eigen/Geometry>
+#include <cstdio>
 #include <numbers>
 
+#include "spb/waypoint_csv.hpp"
 #include "spb/workspace_controller.hpp"
 
 namespace spb::app {
@@ -69,6 +71,39 @@ std::vector<Waypoint<double>> fig5_task() {
     w.push_back(waypoint(4.0 * i, 1.0, x[i], q));
   }
   return w;
+}
+
+int load_task_or_file(const char* command, const std::string& task, const std::string& path,
+                      TaskTrajectory& trajectory) {
+  std::vector<Waypoint<double>> waypoints;
+  WaypointFile file;
+  if (!task.empty()) {
+    if (!builtin_task(task, waypoints)) {
+      std::fprintf(stderr, "spb %s: no built-in task '%s' (tasks: %s)\n", command, task.c_str(), kBuiltinTaskNames);
+      return 2;
+    }
+  } else {
+    InputError error;
+    if (!read_waypoint_csv(path, file, error)) {
+      std::fprintf(stderr, "%s\n", error.to_string().c_str());
+      return 2;
+    }
+    if (!file.has_times) {
+      std::fprintf(stderr, "%s: the file has no t and tb columns\n", path.c_str());
+      return 2;
+    }
+    waypoints = file.waypoints;
+  }
+  if (const Status s = trajectory.generate(waypoints); !s.ok()) {
+    if (task.empty()) {
+      std::fprintf(stderr, "%s\n", describe_status(file, s).to_string().c_str());
+    } else {
+      std::fprintf(stderr, "spb %s: task '%s': %s (waypoint %d)\n", command, task.c_str(), to_string(s.error()),
+                   static_cast<int>(s.index()));
+    }
+    return 2;
+  }
+  return -1;
 }
 
 bool builtin_task(const std::string& name, std::vector<Waypoint<double>>& out) {

@@ -33,6 +33,15 @@ std::vector<Waypoint<double>> fig5_task();
 /// The waypoints of the built-in task `name`; false when there is no such task.
 bool builtin_task(const std::string& name, std::vector<Waypoint<double>>& out);
 
+/// The trajectory type of spb sim and spb run (instantiated in spb_core).
+using TaskTrajectory = Trajectory<kDefaultTrajectoryCapacity, double>;
+
+/// Generates `trajectory` from the built-in task `task` when it is not empty, else from the
+/// timed waypoint file `path`. Returns -1 on success, or exit status 2 after printing one line
+/// on stderr ("spb COMMAND: ..." or "FILE:LINE: ...").
+int load_task_or_file(const char* command, const std::string& task, const std::string& path,
+                      TaskTrajectory& trajectory);
+
 /// Result of find_start_configuration().
 struct StartConfiguration {
   Lwa4dVector phi = Lwa4dVector::Zero();  ///< joint angles (rad)
