@@ -50,8 +50,9 @@ class CanBus {
   CanBus& operator=(const CanBus&) = delete;
 
   /// Queues `frame` for transmission without blocking. Errors: WouldBlock (transmit queue
-  /// full: the frame is dropped and counted), BusOff, InvalidArgument (bad id or length),
-  /// IoError.
+  /// full: the frame is not on the bus now; a port may defer it briefly as the newest frame
+  /// for its id, never sending an older one after a newer, and counts it in tx_dropped if it
+  /// is finally dropped), BusOff, InvalidArgument (bad id or length), IoError.
   Status send(const CanFrame& frame) noexcept { return do_send(frame); }
   /// Takes the next received frame if there is one: true and `frame` filled, or false when
   /// nothing is pending. Errors: BusOff, IoError.
