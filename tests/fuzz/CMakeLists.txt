@@ -33,9 +33,11 @@ function(spb_add_fuzz name source)
     list(APPEND sources ${PROJECT_SOURCE_DIR}/${s})
   endforeach()
   set(binary ${CMAKE_CURRENT_BINARY_DIR}/${name})
+  get_target_property(eigen_include Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
   add_custom_command(OUTPUT ${binary}
     COMMAND ${SPB_FUZZ_CLANGXX} ${fuzz_flags} -I${PROJECT_SOURCE_DIR}/core/include
       -I${PROJECT_SOURCE_DIR}/hal/include -I${PROJECT_SOURCE_DIR}/port/linux/include
+      -isystem ${eigen_include} -DEIGEN_NO_MALLOC
       ${sources} -o ${binary}
     DEPENDS ${sources} ${PROJECT_SOURCE_DIR}/port/linux/include/spb/port/linux/can_wire.hpp
       ${PROJECT_SOURCE_DIR}/hal/include/spb/hal/can_bus.hpp
@@ -47,3 +49,6 @@ function(spb_add_fuzz name source)
 endfunction()
 
 spb_add_fuzz(can_wire_fuzz can_wire_fuzz.cpp port/linux/src/can_wire.cpp)
+spb_add_fuzz(canopen_master_fuzz canopen_master_fuzz.cpp hal/src/canopen_bus_load.cpp
+  hal/src/canopen_cia402.cpp hal/src/canopen_emcy.cpp hal/src/canopen_joint.cpp
+  hal/src/canopen_sdo_client.cpp)
