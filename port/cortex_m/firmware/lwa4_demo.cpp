@@ -189,7 +189,9 @@ int main() {
   }
   bool ok = run_demo<SPB_SCALAR>();
   if constexpr (sizeof(SPB_SCALAR) == sizeof(float)) {
-    ok = run_demo<double>() && ok;
+    // A float target (Cortex-M4F) has no double-precision FPU: soft-float doubles take about
+    // 0.5 M instructions a step and cannot hold 1 kHz, so the double run only reports figures.
+    (void)run_demo<double>();
   } else {
     ok = run_demo<float>() && ok;
   }
