@@ -11,7 +11,9 @@ else()
 endif()
 
 add_library(spb_test_support STATIC support/alloc_counter.cpp support/run_command.cpp)
-target_compile_definitions(spb_test_support PRIVATE SPB_BINARY_DIR="${PROJECT_BINARY_DIR}")
+list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " spb_test_emulator)
+target_compile_definitions(spb_test_support PRIVATE SPB_BINARY_DIR="${PROJECT_BINARY_DIR}"
+  SPB_TEST_EMULATOR="${spb_test_emulator}")
 target_include_directories(spb_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support
   ${CMAKE_CURRENT_SOURCE_DIR})
 

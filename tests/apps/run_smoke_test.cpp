@@ -69,9 +69,10 @@ TEST(RunSmoke, SigtermEntersTheSafeStopAndExitsCleanly) {
   if (child == 0) {
     std::FILE* f = std::freopen(out.c_str(), "w", stdout);
     (void)f;
-    const std::string program = spb_program();
-    execl(program.c_str(), program.c_str(), "run", "--task", "screw", "--drives", "sim", "--duration", "30",
-          "--log", log.c_str(), static_cast<char*>(nullptr));
+    // exec: the shell becomes spb (or its emulator), so the signal below reaches it.
+    const std::string command = "exec " + spb_program() + " run --task screw --drives sim --duration 30 --log '" +
+                                log + "'";
+    execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
     _exit(127);
   }
   // Let it start (start-up includes finding the start configuration), then ask it to stop.

@@ -208,7 +208,9 @@ TEST(TrajectoryDegenerate, AllWaypointsIdentical) {
     const Sample<double> s = tr.sample(t);
     EXPECT_LT((s.q.coeffs() - q.coeffs()).norm(), 1e-15) << t;
     EXPECT_EQ(s.x, w[0].x) << t;
-    EXPECT_EQ(s.omega.norm() + s.alpha.norm() + s.v.norm() + s.a.norm(), 0.0) << t;
+    // Exactly 0 without fused multiply-add (x86-64 baseline); targets that contract a*b+c
+    // (aarch64, Cortex-M) leave round-off of the order of 1e-17.
+    EXPECT_LE(s.omega.norm() + s.alpha.norm() + s.v.norm() + s.a.norm(), 1e-15) << t;
   }
   check_all(tr, "identical waypoints");
 }

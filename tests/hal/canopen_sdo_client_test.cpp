@@ -53,8 +53,11 @@ TEST_F(SdoClientTest, ExpeditedDownloadFramesCarrySizeAndValue) {
     ASSERT_TRUE(sdo.download_value(0x1017, 0x00, 0x04030201U, c.size, now).ok());
     ASSERT_EQ(bus.sent.size(), 1U);
     EXPECT_EQ(bus.sent[0].id, kRequest);
-    Bytes expected = {c.command, 0x17, 0x10, 0x00, 0, 0, 0, 0};
-    for (std::uint8_t i = 0; i < c.size; ++i) expected[4U + i] = static_cast<std::uint8_t>(i + 1);
+    // Data bytes 1..size, then zero padding (built whole: GCC 12 -O3 misreads an indexed
+    // write into the vector as an overflow).
+    const Bytes expected = {c.command, 0x17, 0x10, 0x00,
+                            std::uint8_t(c.size >= 1 ? 1 : 0), std::uint8_t(c.size >= 2 ? 2 : 0),
+                            std::uint8_t(c.size >= 3 ? 3 : 0), std::uint8_t(c.size >= 4 ? 4 : 0)};
     EXPECT_EQ(payload(bus.sent[0]), expected);
     EXPECT_EQ(sdo.state(), SdoClient::State::Busy);
     bus.push(frame_of(kResponse, {0x60, 0x17, 0x10, 0x00, 0, 0, 0, 0}));

@@ -63,6 +63,10 @@ std::vector<double> numbers(const std::string& row) {
   return v;
 }
 
-std::string spb_program() { return std::string(SPB_BINARY_DIR) + "/apps/spb"; }
+std::string spb_program() {
+  const std::string emulator = SPB_TEST_EMULATOR;
+  const std::string program = std::string(SPB_BINARY_DIR) + "/apps/spb";
+  return emulator.empty() ? program : emulator + " " + program;
+}
 
 }  // namespace spb::test

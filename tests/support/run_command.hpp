@@ -16,7 +16,8 @@ struct CommandResult {
 /// Runs `command` with /bin/sh (arguments must already be quoted) and waits for it.
 CommandResult run_command(const std::string& command);
 
-/// Path of the built `spb` program.
+/// Shell command that starts the built `spb` program (its path, behind the emulator when
+/// cross-compiled).
 std::string spb_program();
 
 /// A fresh empty scratch folder under the build tree, named after `name`.
