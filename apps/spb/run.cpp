@@ -344,7 +344,6 @@ void print_latency(const char* name, const Executive::Histogram& h) {
   std::printf("  max %8.1f  (us, %" PRIu64 " cycles)\n", static_cast<double>(s.max.count()) / 1e3, s.count);
 }
 
-
 }  // namespace
 
 int run_main(int argc, char** argv) {
