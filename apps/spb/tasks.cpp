@@ -118,26 +118,13 @@ bool builtin_task(const std::string& name, std::vector<Waypoint<double>>& out) {
   return false;
 }
 
-Sample<double> hold_sample(const Pose<double>& pose) {
-  Sample<double> s;
-  s.x = pose.x;
-  s.q = pose.q;
-  s.v.setZero();
-  s.omega.setZero();
-  s.a.setZero();
-  s.alpha.setZero();
-  s.region = Region::Hold;
-  s.index = 0;
-  return s;
-}
-
 Status find_start_configuration(const Chain<kLwa4dDofs, double>& chain, const Pose<double>& target,
                                 const Lwa4dVector& nominal, StartConfiguration& out,
                                 double max_time) {
   WorkspaceController<kLwa4dDofs, double> controller(chain);
   const WorkspaceControllerConfig<double> config;
   if (const Status s = controller.configure(config, lwa4d_limits<double>(), nominal); !s.ok()) return s;
-  const Sample<double> ref = hold_sample(target);
+  const Sample<double> ref = hold_reference(target);
   out = StartConfiguration{};
   out.phi = nominal;
   WorkspaceController<kLwa4dDofs, double>::Command cmd;

@@ -58,7 +58,4 @@ Status find_start_configuration(const Chain<kLwa4dDofs, double>& chain, const Po
                                 const Lwa4dVector& nominal, StartConfiguration& out,
                                 double max_time = 30.0);
 
-/// A stationary reference sample at `pose` (zero velocity and acceleration).
-Sample<double> hold_sample(const Pose<double>& pose);
-
 }  // namespace spb::app

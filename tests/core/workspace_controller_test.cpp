@@ -1,6 +1,7 @@
 // Workspace controller (eqs. 33-34 with NOTES 1 and 11): pose error convention, equal decay
 // of translation and rotation error under one gain, null-space convergence toward phi0 with
-// the pose held, velocity scaling, position limits, non-finite guard and configuration errors.
+// the pose held, velocity scaling, position limits, non-finite guard, configuration errors, and
+// the hold reference.
 
 #include "spb/workspace_controller.hpp"
 
@@ -18,20 +19,6 @@ namespace {
 using Vector7 = Eigen::Matrix<double, 7, 1>;
 using Controller = spb::WorkspaceController<7, double>;
 
-template <class Scalar>
-spb::Sample<Scalar> hold(const spb::Pose<Scalar>& p) {
-  spb::Sample<Scalar> s;
-  s.x = p.x;
-  s.q = p.q;
-  s.v.setZero();
-  s.omega.setZero();
-  s.a.setZero();
-  s.alpha.setZero();
-  s.region = spb::Region::Hold;
-  s.index = 0;
-  return s;
-}
-
 Vector7 random_configuration(std::mt19937_64& rng, double spread) {
   std::uniform_real_distribution<double> d(-spread, spread);
   Vector7 phi = spb::lwa4d_nominal<double>();
@@ -47,6 +34,18 @@ spb::JointLimits<7, double> wide_limits() {
   return l;
 }
 
+TEST(WorkspaceController, HoldReferenceIsThePoseAtRest) {
+  spb::Pose<float> p;
+  p.x = Eigen::Vector3f(0.4F, -0.1F, 0.6F);
+  p.q = Eigen::Quaternionf(Eigen::AngleAxisf(0.7F, Eigen::Vector3f::UnitY()));
+  const spb::Sample<float> s = spb::hold_reference(p);
+  EXPECT_EQ(s.x, p.x);
+  EXPECT_EQ(s.q.coeffs(), p.q.coeffs());
+  EXPECT_TRUE(s.v.isZero(0.0F) && s.omega.isZero(0.0F) && s.a.isZero(0.0F) && s.alpha.isZero(0.0F));
+  EXPECT_EQ(s.region, spb::Region::Hold);
+  EXPECT_EQ(s.index, 0);
+}
+
 TEST(WorkspaceController, ErrorIsPositionAndFullRotationVector) {
   const auto chain = spb::lwa4d_chain<double>();
   Controller c(chain);
@@ -59,7 +58,7 @@ TEST(WorkspaceController, ErrorIsPositionAndFullRotationVector) {
     ref.x += Eigen::Vector3d(0.01, -0.02, 0.03);
     ref.q = spb::from_rotation_vector<double>(-r) * p.q;  // q (x) q_r* = exp(r)
     Controller::Command out;
-    ASSERT_TRUE(c.step(hold(ref), phi, out).ok());
+    ASSERT_TRUE(c.step(spb::hold_reference(ref), phi, out).ok());
     EXPECT_LT((out.error.head<3>() - Eigen::Vector3d(-0.01, 0.02, -0.03)).norm(), 1e-12);
     EXPECT_LT((out.error.tail<3>() - r).norm(), 1e-12);
     EXPECT_NEAR(out.orientation_error, r.norm(), 1e-12);
@@ -93,9 +92,9 @@ TEST(WorkspaceController, OneGainGivesTranslationAndRotationTheSameTimeConstant)
     ref.x += Eigen::Vector3d(0.003, -0.002, 0.001);
     ref.q = spb::from_rotation_vector<double>(Eigen::Vector3d(0.004, 0.002, -0.003)) * ref.q;
     Controller::Command start;
-    ASSERT_TRUE(c.step(hold(ref), phi, start).ok());
+    ASSERT_TRUE(c.step(spb::hold_reference(ref), phi, start).ok());
     Controller::Command end;
-    integrate(c, hold(ref), phi, 0.1, end);
+    integrate(c, spb::hold_reference(ref), phi, 0.1, end);
     const double expected = std::exp(-cfg.k_x * 0.1);
     EXPECT_NEAR(end.position_error / start.position_error, expected, 0.02 * expected);
     EXPECT_NEAR(end.orientation_error / start.orientation_error, expected, 0.02 * expected);
@@ -130,7 +129,7 @@ TEST(WorkspaceController, NullSpaceTermPullsTowardNominalWhilePoseHolds) {
     Vector7 direction;
     for (int i = 0; i < 7; ++i) direction(i) = g(rng);
     Vector7 phi = self_motion(chain, nominal, direction, 0.4 + 0.2 * n);
-    const spb::Sample<double> ref = hold(chain.forward_kinematics(phi));
+    const spb::Sample<double> ref = spb::hold_reference(chain.forward_kinematics(phi));
     double distance = (phi - nominal).norm();
     const double initial = distance;
     Controller::Command out;
@@ -161,7 +160,7 @@ TEST(WorkspaceController, VelocityLimitScalesTheWholeVector) {
   int scaled = 0;
   for (int n = 0; n < 200; ++n) {
     const Vector7 phi = random_configuration(rng, 0.5);
-    spb::Sample<double> ref = hold(chain.forward_kinematics(phi));
+    spb::Sample<double> ref = spb::hold_reference(chain.forward_kinematics(phi));
     const double speed = 0.05 * n / 20.0;
     ref.v = speed * Eigen::Vector3d(g(rng), g(rng), g(rng));
     ref.omega = speed * Eigen::Vector3d(g(rng), g(rng), g(rng));
@@ -198,7 +197,7 @@ TEST(WorkspaceController, NeverCommandsDeeperPastAPositionLimit) {
   for (int n = 0; n < 2000; ++n) {
     Vector7 phi;
     for (int i = 0; i < 7; ++i) phi(i) = limits.upper(i) * 1.05 * u(rng);
-    spb::Sample<double> ref = hold(chain.forward_kinematics(random_configuration(rng, 1.0)));
+    spb::Sample<double> ref = spb::hold_reference(chain.forward_kinematics(random_configuration(rng, 1.0)));
     ref.v = Eigen::Vector3d(u(rng), u(rng), u(rng));
     ref.omega = Eigen::Vector3d(u(rng), u(rng), u(rng));
     Controller::Command out;
@@ -229,7 +228,7 @@ TEST(WorkspaceController, NonFiniteInputGivesErrorAndZeroCommand) {
   const auto chain = spb::lwa4d_chain<double>();
   Controller c(chain);
   const Vector7 phi = spb::lwa4d_nominal<double>();
-  const spb::Sample<double> good = hold(chain.forward_kinematics(phi));
+  const spb::Sample<double> good = spb::hold_reference(chain.forward_kinematics(phi));
   for (const double bad : {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
     for (int field = 0; field < 5; ++field) {
       spb::Sample<double> ref = good;
@@ -290,7 +289,7 @@ TEST(WorkspaceController, FloatTracksAStationaryTarget) {
   target.x += Eigen::Vector3f(0.02f, -0.01f, 0.015f);
   spb::WorkspaceController<7, float>::Command out;
   for (int k = 0; k < 1000; ++k) {
-    ASSERT_TRUE(c.step(hold(target), phi, out).ok());
+    ASSERT_TRUE(c.step(spb::hold_reference(target), phi, out).ok());
     phi += out.velocity * 0.001f;
   }
   EXPECT_LT(out.position_error, 1e-5f);

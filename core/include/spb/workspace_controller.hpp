@@ -179,6 +179,13 @@ class WorkspaceController {
   JointVector nominal_ = JointVector::Zero();
 };
 
+/// A reference that holds `pose` at rest (zero twist and acceleration, Region::Hold, index 0),
+/// for WorkspaceController::step(). Real-time safe.
+template <class Scalar>
+[[nodiscard]] Sample<Scalar> hold_reference(const Pose<Scalar>& pose) noexcept {
+  return detail::rest_sample(pose.x, pose.q, Region::Hold, 0);
+}
+
 /// The LWA4D (7 joints) instantiations are compiled once in core/src/control.cpp.
 extern template class WorkspaceController<7, double>;
 extern template class WorkspaceController<7, float>;

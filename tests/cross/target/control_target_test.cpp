@@ -27,19 +27,6 @@ JointVector random_phi(std::mt19937& rng) {
   return phi;
 }
 
-spb::Sample<Scalar> hold_at(const spb::Pose<Scalar>& pose) {
-  spb::Sample<Scalar> s{};
-  s.x = pose.x;
-  s.q = pose.q;
-  s.v.setZero();
-  s.omega.setZero();
-  s.a.setZero();
-  s.alpha.setZero();
-  s.region = spb::Region::Hold;
-  s.index = 0;
-  return s;
-}
-
 }  // namespace
 
 TEST(ControlOnTarget, JacobianIsTheDerivativeOfForwardKinematics) {
@@ -96,7 +83,7 @@ TEST(ControlOnTarget, NullSpaceTermPullsTowardNominalWithoutMovingTheTool) {
   for (int c = 0; c < spb::target_test::kPropertyCases; ++c) {
     const JointVector phi = random_phi(rng);
     Controller::Command command;
-    ASSERT_TRUE(controller.step(hold_at(chain.forward_kinematics(phi)), phi, command).ok()) << "case " << c;
+    ASSERT_TRUE(controller.step(spb::hold_reference(chain.forward_kinematics(phi)), phi, command).ok()) << "case " << c;
     if (command.damped) continue;
     const Chain::Jacobian j = chain.jacobian(phi);
     const double tool_speed = static_cast<double>((j * command.velocity).norm());
@@ -111,7 +98,7 @@ TEST(ControlOnTarget, NonFiniteInputIsAnErrorWithZeroCommand) {
   Controller controller(chain);
   ASSERT_TRUE(controller.configure({}, spb::lwa4d_limits<Scalar>(), spb::lwa4d_nominal<Scalar>()).ok());
   JointVector phi = spb::lwa4d_nominal<Scalar>();
-  spb::Sample<Scalar> ref = hold_at(chain.forward_kinematics(phi));
+  spb::Sample<Scalar> ref = spb::hold_reference(chain.forward_kinematics(phi));
   phi(3) = std::numeric_limits<Scalar>::quiet_NaN();
   Controller::Command command;
   command.velocity.setOnes();
