@@ -70,7 +70,14 @@ class Chain {
   /// Chain from DH rows; base and tool default to identity.
   explicit Chain(const DhTable<Dofs, Scalar>& joints,
                            const Frame<Scalar>& base = {}, const Frame<Scalar>& tool = {}) noexcept
-      : joints_(joints), base_(base), tool_(tool) {}
+      : joints_(joints), base_(base), tool_(tool) {
+    using std::cos;
+    using std::sin;
+    for (std::size_t k = 0; k < joints_.size(); ++k) {
+      cos_alpha_[k] = cos(joints_[k].alpha);
+      sin_alpha_[k] = sin(joints_[k].alpha);
+    }
+  }
 
   /// The DH row of joint i (0-based).
   [[nodiscard]] const DhJoint<Scalar>& joint(int i) const noexcept {
@@ -134,13 +141,14 @@ class Chain {
   }
 
   Frame<Scalar> link(int i, Scalar phi) const noexcept {
-    const DhJoint<Scalar>& dh = joints_[static_cast<std::size_t>(i)];
+    const auto k = static_cast<std::size_t>(i);
+    const DhJoint<Scalar>& dh = joints_[k];
     using std::cos;
     using std::sin;
     const Scalar ct = cos(phi + dh.offset);
     const Scalar st = sin(phi + dh.offset);
-    const Scalar ca = cos(dh.alpha);
-    const Scalar sa = sin(dh.alpha);
+    const Scalar ca = cos_alpha_[k];
+    const Scalar sa = sin_alpha_[k];
     Frame<Scalar> f;
     f.rotation << ct, -st * ca, st * sa,
                   st, ct * ca, -ct * sa,
@@ -152,6 +160,9 @@ class Chain {
   DhTable<Dofs, Scalar> joints_;
   Frame<Scalar> base_;
   Frame<Scalar> tool_;
+  // cos and sin of each joint's constant alpha, computed once here instead of every call.
+  std::array<Scalar, static_cast<std::size_t>(Dofs)> cos_alpha_{};
+  std::array<Scalar, static_cast<std::size_t>(Dofs)> sin_alpha_{};
 };
 
 }  // namespace spb
