@@ -26,52 +26,58 @@ std::vector<Joints<Scalar>> joint_inputs() {
   return q;
 }
 
+/// Cycles through a row's n prepared inputs: next(n) is the index of this call's input.
+struct InputCycle {
+  std::size_t i = 0;     ///< index of the next call's input
+  std::size_t last = 0;  ///< index of the last call's input
+  std::size_t next(std::size_t n) {
+    last = i;
+    i = i + 1 == n ? 0 : i + 1;
+    return last;
+  }
+};
+
+/// The LWA4 chain and the shared joint configurations of the FK and Jacobian rows.
+template <class Scalar>
+struct ChainInputs {
+  Chain<kLwa4dDofs, Scalar> chain = lwa4d_chain<Scalar>();
+  std::vector<ControlInput> in = control_inputs();
+  std::vector<Joints<Scalar>> q = joint_inputs<Scalar>();
+  InputCycle cycle;
+  /// This call's configuration; advances the cycle.
+  const Joints<Scalar>& next() { return q[cycle.next(q.size())]; }
+  /// The last call's configuration in double, the input of the DH reference.
+  const Eigen::Matrix<double, 7, 1>& last_input() const { return in[cycle.last].q; }
+};
+
+/// Empty when `error` from the DH reference is within the Scalar's tolerance, else what differs.
+template <class Scalar>
+std::string dh_reference_check(const char* what, double error) {
+  return error < (sizeof(Scalar) == 4 ? 1e-5 : 1e-12)
+             ? std::string()
+             : std::string(what) + " differs from the DH reference by " + std::to_string(error);
+}
+
 template <class Scalar>
 std::unique_ptr<Runner> make_fk() {
-  struct State {
-    Chain<kLwa4dDofs, Scalar> chain = lwa4d_chain<Scalar>();
-    std::vector<ControlInput> in = control_inputs();
-    std::vector<Joints<Scalar>> q = joint_inputs<Scalar>();
-    std::size_t i = 0;
-    std::size_t last = 0;
-  };
-  auto s = std::make_shared<State>();
-  auto eval = [s] {
-    s->last = s->i;
-    s->i = s->i + 1 == s->q.size() ? 0 : s->i + 1;
-    return s->chain.forward_kinematics(s->q[s->last]);
-  };
+  auto s = std::make_shared<ChainInputs<Scalar>>();
+  auto eval = [s] { return s->chain.forward_kinematics(s->next()); };
   auto verify = [s](const Pose<Scalar>& p) {
-    const Eigen::Isometry3d tool = lwa4_frames(s->in[s->last].q)[7];
-    const double error = (p.x.template cast<double>() - tool.translation()).norm() +
-                         p.q.template cast<double>().angularDistance(Eigen::Quaterniond(tool.linear()));
-    return error < (sizeof(Scalar) == 4 ? 1e-5 : 1e-12)
-               ? std::string()
-               : std::string("FK differs from the DH reference by ") + std::to_string(error);
+    const Eigen::Isometry3d tool = lwa4_frames(s->last_input())[7];
+    return dh_reference_check<Scalar>(
+        "FK", (p.x.template cast<double>() - tool.translation()).norm() +
+                  p.q.template cast<double>().angularDistance(Eigen::Quaterniond(tool.linear())));
   };
   return make_runner(eval, verify);
 }
 
 template <class Scalar>
 std::unique_ptr<Runner> make_jacobian() {
-  struct State {
-    Chain<kLwa4dDofs, Scalar> chain = lwa4d_chain<Scalar>();
-    std::vector<ControlInput> in = control_inputs();
-    std::vector<Joints<Scalar>> q = joint_inputs<Scalar>();
-    std::size_t i = 0;
-    std::size_t last = 0;
-  };
-  auto s = std::make_shared<State>();
-  auto eval = [s] {
-    s->last = s->i;
-    s->i = s->i + 1 == s->q.size() ? 0 : s->i + 1;
-    return s->chain.jacobian(s->q[s->last]);
-  };
+  auto s = std::make_shared<ChainInputs<Scalar>>();
+  auto eval = [s] { return s->chain.jacobian(s->next()); };
   auto verify = [s](const Eigen::Matrix<Scalar, 6, kLwa4dDofs>& j) {
-    const double error = (j.template cast<double>() - lwa4_jacobian(s->in[s->last].q)).norm();
-    return error < (sizeof(Scalar) == 4 ? 1e-5 : 1e-12)
-               ? std::string()
-               : std::string("Jacobian differs from the DH reference by ") + std::to_string(error);
+    return dh_reference_check<Scalar>(
+        "Jacobian", (j.template cast<double>() - lwa4_jacobian(s->last_input())).norm());
   };
   return make_runner(eval, verify);
 }
@@ -81,19 +87,16 @@ std::unique_ptr<Runner> make_pinv() {
   struct State {
     std::vector<Eigen::Matrix<Scalar, 6, kLwa4dDofs>> j;
     DampedPseudoInverse<kLwa4dDofs, Scalar> pinv;
-    std::size_t i = 0;
-    std::size_t last = 0;
+    InputCycle cycle;
   };
   auto s = std::make_shared<State>();
   for (const ControlInput& c : control_inputs()) s->j.push_back(lwa4_jacobian(c.q).cast<Scalar>());
   auto eval = [s] {
-    s->last = s->i;
-    s->i = s->i + 1 == s->j.size() ? 0 : s->i + 1;
-    return s->pinv.compute(s->j[s->last], static_cast<Scalar>(kSMin)).ok();
+    return s->pinv.compute(s->j[s->cycle.next(s->j.size())], static_cast<Scalar>(kSMin)).ok();
   };
   auto verify = [s](bool ok) {
     if (!ok) return std::string("DampedPseudoInverse::compute failed");
-    const Eigen::Matrix<Scalar, 6, kLwa4dDofs>& j = s->j[s->last];
+    const Eigen::Matrix<Scalar, 6, kLwa4dDofs>& j = s->j[s->cycle.last];
     const Eigen::Matrix<Scalar, kLwa4dDofs, 6>& p = s->pinv.matrix();
     const Scalar tolerance = sizeof(Scalar) == 4 ? Scalar(1e-3) : Scalar(1e-9);
     if (!s->pinv.damped() && (j * p * j - j).norm() > tolerance * (Scalar(1) + j.norm()))
@@ -116,7 +119,7 @@ std::unique_ptr<Runner> make_step() {
     std::vector<Joints<Scalar>> q = joint_inputs<Scalar>();
     std::vector<Scalar> t;
     typename Controller::Command command;
-    std::size_t i = 0;
+    InputCycle cycle;
   };
   auto s = std::make_shared<State>();
   (void)s->trajectory.generate(waypoints_of<Scalar>(evaluation_path()));
@@ -125,8 +128,7 @@ std::unique_ptr<Runner> make_step() {
   for (double t : spread(s->trajectory.start_time(), s->trajectory.end_time()))
     s->t.push_back(static_cast<Scalar>(t));
   auto eval = [s] {
-    const std::size_t i = s->i;
-    s->i = s->i + 1 == s->t.size() ? 0 : s->i + 1;
+    const std::size_t i = s->cycle.next(s->t.size());
     if (i == 0) s->cursor = TrajectoryCursor{};
     const Sample<Scalar> ref = s->trajectory.template evaluate<Eval::Velocity>(s->t[i], s->cursor);
     return s->controller.step(ref, s->q[i], s->command).ok();
