@@ -111,21 +111,16 @@ class DampedPseudoInverse {
     if (!cholesky(shifted, inv_diag)) return false;
     Matrix6 l = jjt;
     if (!cholesky(l, inv_diag)) return false;
-    // (J J^T) X = J by forward (L Y = J) and back (L^T X = Y) substitution, one column of J
-    // at a time; J+ = X^T since J J^T is symmetric.
-    for (int c = 0; c < Cols; ++c) {
-      Eigen::Matrix<Scalar, 6, 1> y = j.col(c);
-      for (int i = 0; i < 6; ++i) {
-        Scalar s = y(i);
-        for (int p = 0; p < i; ++p) s -= l(i, p) * y(p);
-        y(i) = s * inv_diag(i);
-      }
-      for (int i = 5; i >= 0; --i) {
-        Scalar s = y(i);
-        for (int p = i + 1; p < 6; ++p) s -= l(p, i) * y(p);
-        y(i) = s * inv_diag(i);
-      }
-      result_.row(c) = y.transpose();
+    // J+ = J^T (L L^T)^-1 from the right, a whole column (length Cols) at a time: Z L^T = J^T
+    // by forward substitution, then J+ L = Z by back substitution, both in place in result_.
+    result_ = j.transpose();
+    for (int i = 0; i < 6; ++i) {
+      for (int p = 0; p < i; ++p) result_.col(i) -= l(i, p) * result_.col(p);
+      result_.col(i) *= inv_diag(i);
+    }
+    for (int i = 5; i >= 0; --i) {
+      for (int p = i + 1; p < 6; ++p) result_.col(i) -= l(p, i) * result_.col(p);
+      result_.col(i) *= inv_diag(i);
     }
     if (!result_.allFinite()) return false;
     Eigen::Matrix<Scalar, 6, 1> eigenvalues;
