@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <concepts>
 #include <cstdint>
 #include <span>
 #include <type_traits>
@@ -179,9 +180,27 @@ class Trajectory {
 
 namespace detail {
 
+// v - v: 0 for a finite v, NaN for inf or NaN (per coefficient, summed for a vector).
+template <std::floating_point Scalar>
+[[nodiscard]] inline Scalar finite_residual(Scalar v) noexcept {
+  return v - v;
+}
+template <class Derived>
+[[nodiscard]] inline typename Derived::Scalar finite_residual(const Eigen::MatrixBase<Derived>& v) noexcept {
+  return (v - v).sum();
+}
+
+// True when every coefficient of every value is finite: the sum of the residuals is 0 exactly
+// when each is 0 (a NaN stays NaN). The same test as std::isfinite / allFinite() on each, in
+// one branch instead of one per coefficient.
+template <class Scalar, class... Values>
+[[nodiscard]] inline bool all_finite(const Values&... values) noexcept {
+  return (Scalar(0) + ... + finite_residual(values)) == Scalar(0);
+}
+
 template <class Scalar>
 [[nodiscard]] inline bool all_finite(const Waypoint<Scalar>& w) noexcept {
-  return std::isfinite(w.t) && std::isfinite(w.tb) && w.x.allFinite() && w.q.coeffs().allFinite();
+  return all_finite<Scalar>(w.t, w.tb, w.x, w.q.coeffs());
 }
 
 template <class Scalar>
@@ -250,7 +269,12 @@ Status Trajectory<Capacity, Scalar>::generate(std::span<const Waypoint<Scalar>> 
     const Scalar inv_dt = Scalar(1) / dt;
     const Vector3 rel = vec_multiply_conjugate(qb, qa);
     const Scalar rel_norm = rel.norm();
-    s.theta = quat_angle(qa, qb);
+    // quat_angle(qa, qb) = 2 atan2(|qa - qb|, |qa + qb|), as 2 atan(|qa - qb| / |qa + qb|) where
+    // the ratio is below 1 (always, after the hemisphere flip above: |qa + qb| >= sqrt 2):
+    // the same identity at half the cost of libm's atan2, within an ulp of it.
+    const Scalar diff_norm = (qb.coeffs() - qa.coeffs()).norm();
+    const Scalar sum_norm = (qb.coeffs() + qa.coeffs()).norm();
+    s.theta = diff_norm < sum_norm ? Scalar(2) * std::atan(diff_norm / sum_norm) : quat_angle(qa, qb);
     s.theta_sq = s.theta * s.theta;
     const Vector3 axis = rel_norm > Scalar(0) && s.theta > Scalar(0) ? Vector3(rel / rel_norm) : Vector3::Zero();
     s.turn_start = pure_multiply(axis, qa).coeffs();
@@ -258,8 +282,7 @@ Status Trajectory<Capacity, Scalar>::generate(std::span<const Waypoint<Scalar>> 
     s.theta_rate = s.theta * inv_dt;
     s.omega = (Scalar(2) * s.theta_rate) * axis;
     s.velocity = inv_dt * (knot_x_[index(j + 1)] - knot_x_[index(j)]);
-    const bool finite = std::isfinite(inv_dt) && std::isfinite(s.theta_rate) && s.omega.allFinite() &&
-                        s.velocity.allFinite() && axis.allFinite();
+    const bool finite = detail::all_finite<Scalar>(inv_dt, s.theta_rate, s.omega, s.velocity, axis);
     if (!finite) {
       clear();
       return Status(Error::NonFinite, std::clamp(j, 0, n - 1));
@@ -283,8 +306,7 @@ Status Trajectory<Capacity, Scalar>::generate(std::span<const Waypoint<Scalar>> 
     b.end = blend_end(j - 1);
     b.x_start = knot_x_[index(j)] - b.half_tb * in.velocity;
     b.x_end = knot_x_[index(j)] + b.half_tb * out.velocity;
-    const bool finite = std::isfinite(b.c_in) && std::isfinite(b.c_out) && std::isfinite(b.u_accel) &&
-                        b.accel.allFinite() && b.x_start.allFinite() && b.x_end.allFinite();
+    const bool finite = detail::all_finite<Scalar>(b.c_in, b.c_out, b.u_accel, b.accel, b.x_start, b.x_end);
     if (!finite) {
       clear();
       return Status(Error::NonFinite, j - 1);
