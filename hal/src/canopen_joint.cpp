@@ -81,6 +81,20 @@ const char* to_string(JointFault f) noexcept {
   return "unknown";
 }
 
+const char* to_string(JointPhase p) noexcept {
+  switch (p) {
+    case JointPhase::Idle: return "idle";
+    case JointPhase::Booting: return "booting";
+    case JointPhase::Configuring: return "configuring";
+    case JointPhase::Starting: return "starting";
+    case JointPhase::Enabled: return "enabled";
+    case JointPhase::Disabled: return "disabled";
+    case JointPhase::QuickStop: return "quick stop";
+    case JointPhase::Fault: return "fault";
+  }
+  return "unknown";
+}
+
 std::size_t build_config_sequence(const JointConfig& c, std::array<SdoStep, kMaxConfigSteps>& steps) noexcept {
   StepWriter w(steps);
   const std::uint8_t id = c.node_id;

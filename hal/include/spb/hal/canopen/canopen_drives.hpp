@@ -39,6 +39,19 @@ constexpr CanopenConfig<Dofs> consecutive_nodes(std::uint8_t first_node) noexcep
   return c;
 }
 
+/// The bus traffic of a configuration: its exchange period, nodes and the faster heartbeat.
+template <int Dofs>
+constexpr BusTraffic bus_traffic(const CanopenConfig<Dofs>& c) noexcept {
+  BusTraffic t;
+  t.bitrate = c.bitrate;
+  t.cycle = c.exchange_period;
+  t.nodes = static_cast<std::uint32_t>(Dofs);
+  const Nanoseconds node_hb{c.joint.node_heartbeat};
+  const Nanoseconds master_hb{c.master_heartbeat};
+  t.heartbeat = node_hb.count() == 0 ? master_hb : master_hb.count() == 0 ? node_hb : std::min(node_hb, master_hb);
+  return t;
+}
+
 /// Checks a configuration: node ids valid and distinct from each other and from the master,
 /// timing consistent, and the worst-case bus load under the limit. Errors: InvalidArgument
 /// (index = offending joint or -1), CapacityExceeded (bus load).
@@ -56,14 +69,7 @@ Status validate(const CanopenConfig<Dofs>& c) noexcept {
       if (c.node_ids[static_cast<std::size_t>(j)] == id) return Status(Error::InvalidArgument, i);
     }
   }
-  BusTraffic t;
-  t.bitrate = c.bitrate;
-  t.cycle = c.exchange_period;
-  t.nodes = static_cast<std::uint32_t>(Dofs);
-  const Nanoseconds node_hb{c.joint.node_heartbeat};
-  const Nanoseconds master_hb{c.master_heartbeat};
-  t.heartbeat = node_hb.count() == 0 ? master_hb : master_hb.count() == 0 ? node_hb : std::min(node_hb, master_hb);
-  const Result<BusLoad> load = check_bus_load(t, c.max_bus_load);
+  const Result<BusLoad> load = check_bus_load(bus_traffic(c), c.max_bus_load);
   if (!load.ok()) return load.status();
   return {};
 }
@@ -121,13 +127,15 @@ class CanopenDrives final : public JointDrives<Dofs, Scalar> {
   Status do_update(Nanoseconds now) noexcept override {
     if (!config_status_.ok()) return config_status_;
     last_now_ = now;
-    if (bus_.status().state == BusState::BusOff) return bus_off();
+    // Receive even while bus-off: the controller's restart arrives as a frame too.
+    bool went_bus_off = false;
     for (int n = 0; n < kMaxFramesPerUpdate; ++n) {
       CanFrame f;
       const Result<bool> r = bus_.receive(f);
       if (!r.ok()) {
-        if (r.error() == Error::BusOff) return bus_off();
-        return r.status();
+        if (r.error() != Error::BusOff) return r.status();
+        went_bus_off = true;
+        continue;
       }
       if (!r.value()) break;
       ++diagnostics_.frames_received;
@@ -135,6 +143,7 @@ class CanopenDrives final : public JointDrives<Dofs, Scalar> {
       for (CanopenJoint& j : joints_) claimed = j.handle(f, now) || claimed;
       if (!claimed) ++diagnostics_.frames_ignored;
     }
+    if (went_bus_off || bus_.status().state == BusState::BusOff) return bus_off();
     if (pending_init_) {
       pending_init_ = false;
       sync_.restart();

@@ -51,6 +51,9 @@ enum class JointPhase : std::uint8_t {
   Fault,        ///< fault latched; controlword Quick Stop; needs re-initialisation
 };
 
+/// Short name of a phase (never null).
+const char* to_string(JointPhase p) noexcept;
+
 /// Settings of one joint. Times are CANopen object values, so whole milliseconds.
 struct JointConfig {
   std::uint8_t node_id = 3;
