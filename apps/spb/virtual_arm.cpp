@@ -20,6 +20,7 @@
 #include <ctime>
 
 #include "spb/commands.hpp"
+#include "spb/port/linux/rt_setup.hpp"
 #include "spb/port/linux/socket_can_bus.hpp"
 #include "spb/port/sim/virtual_prl_arm.hpp"
 
@@ -31,10 +32,15 @@ using Clock = std::chrono::steady_clock;
 
 constexpr const char* kUsage =
     "usage: spb virtual-arm --iface IFACE [--nodes N] [--first-node ID] [--duration S]\n"
-    "                       [--initial-deg A,B,...] [FAULT...]\n"
+    "                       [--initial-deg A,B,...] [--fault-clock start|enabled] [--rt] [FAULT...]\n"
     "Simulates PRL+-like CiA 402 drives (node ids ID..ID+N-1, default 3..9) on IFACE.\n"
     "--initial-deg sets the joints' starting positions in degrees (default all 0).\n"
-    "Faults (J = joint index from 0, T = seconds after start, D = duration in seconds):\n"
+    "--rt locks memory and runs SCHED_FIFO priority 70 (below spb run --rt), as drive firmware\n"
+    "would not be starved by the host; a failed step is reported and the arm runs anyway.\n"
+    "Faults (J = joint index from 0, T = seconds on the fault clock, D = duration in seconds).\n"
+    "The fault clock starts with the program (--fault-clock start, the default) or when every\n"
+    "node first reaches Operation Enabled (--fault-clock enabled), which makes T independent\n"
+    "of how long the master's start-up takes:\n"
     "  --silent J@T[:D]          node stops talking and listening (for D s, default forever)\n"
     "  --reset J@T               node resets (sends a boot-up message)\n"
     "  --emcy J@T[:CODE]         EMCY with CODE (hex, default 2310) and the drive faults\n"
@@ -97,6 +103,13 @@ bool parse_fault(const char* arg, bool with_joint, bool hex_extra, Fault& f, dou
   return *p == '\0';
 }
 
+bool all_enabled(port::sim::VirtualPrlArm& arm) {
+  for (int i = 0; i < arm.nodes(); ++i) {
+    if (arm.node(i).drive_state() != hal::canopen::Cia402State::OperationEnabled) return false;
+  }
+  return true;
+}
+
 bool send_error_frame(const char* iface, std::uint32_t error_class) {
   const int fd = ::socket(PF_CAN, SOCK_RAW, CAN_RAW);
   if (fd < 0) return false;
@@ -138,6 +151,8 @@ void apply(Fault& f, port::sim::VirtualPrlArm& arm, const char* iface, hal::Nano
 
 int virtual_arm_main(int argc, char** argv) {
   const char* iface = nullptr;
+  bool faults_from_enabled = false;
+  bool rt = false;
   port::sim::VirtualPrlConfig config;
   double duration = -1.0;
   std::array<Fault, 32> faults{};
@@ -153,6 +168,10 @@ int virtual_arm_main(int argc, char** argv) {
       std::fputs(kUsage, stdout);
       return 0;
     }
+    if (std::strcmp(a, "--rt") == 0) {
+      rt = true;
+      continue;
+    }
     if (i + 1 >= argc) {
       std::fprintf(stderr, "spb virtual-arm: %s needs a value\n%s", a, kUsage);
       return 2;
@@ -164,6 +183,11 @@ int virtual_arm_main(int argc, char** argv) {
     };
     if (std::strcmp(a, "--iface") == 0) {
       iface = v;
+      continue;
+    }
+    if (std::strcmp(a, "--fault-clock") == 0) {
+      if (std::strcmp(v, "start") != 0 && std::strcmp(v, "enabled") != 0) return bad("expected start or enabled");
+      faults_from_enabled = v[0] == 'e';
       continue;
     }
     if (std::strcmp(a, "--nodes") == 0 || std::strcmp(a, "--first-node") == 0) {
@@ -290,6 +314,13 @@ int virtual_arm_main(int argc, char** argv) {
   }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
+  if (rt) {
+    port::linux_::RtOptions options;
+    options.lock_memory = true;
+    options.timer_slack_1ns = true;
+    options.fifo_priority = 70;
+    (void)port::linux_::print_rt_failures(port::linux_::apply_rt_setup(options), stderr, "spb virtual-arm: warning: ");
+  }
 
   const Clock::time_point start = Clock::now();
   auto elapsed = [&] { return std::chrono::duration_cast<hal::Nanoseconds>(Clock::now() - start); };
@@ -299,11 +330,19 @@ int virtual_arm_main(int argc, char** argv) {
   std::fflush(stdout);
   timespec next{};
   ::clock_gettime(CLOCK_MONOTONIC, &next);
+  bool fault_clock_running = !faults_from_enabled;
+  hal::Nanoseconds fault_epoch{0};
   while (!g_stop.load()) {
     const hal::Nanoseconds now = elapsed();
-    const double t = static_cast<double>(now.count()) * 1e-9;
-    if (duration >= 0.0 && t >= duration) break;
-    for (std::size_t i = 0; i < fault_count; ++i) {
+    if (duration >= 0.0 && static_cast<double>(now.count()) * 1e-9 >= duration) break;
+    if (!fault_clock_running && all_enabled(arm)) {
+      fault_clock_running = true;
+      fault_epoch = now;
+      std::printf("t=%.3f every node operation enabled: fault clock started\n", static_cast<double>(now.count()) * 1e-9);
+      std::fflush(stdout);
+    }
+    const double t = static_cast<double>((now - fault_epoch).count()) * 1e-9;
+    for (std::size_t i = 0; i < fault_count && fault_clock_running; ++i) {
       Fault& f = faults[i];
       if (!f.started && t >= f.at) {
         f.started = true;
