@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <memory>
+#include <numbers>
 #include <string>
 #include <thread>
 #include <vector>
@@ -25,7 +26,7 @@
 #include "spb/port/linux/posix_clock.hpp"
 #include "spb/port/linux/rt_setup.hpp"
 #include "spb/port/linux/telemetry_writer.hpp"
-#include "spb/port/sim/kinematic_arm.hpp"
+#include "spb/run_drives.hpp"
 #include "spb/safe_stop.hpp"
 #include "spb/spsc_ring.hpp"
 #include "spb/tasks.hpp"
@@ -37,27 +38,44 @@ namespace {
 
 constexpr double kPeriod = 0.001;
 constexpr std::uint32_t kWatchdogCycles = 10;
-constexpr std::uint32_t kStaleCycles = 5;
 constexpr double kStopDeceleration = 2.0;  // rad/s^2 per joint during the safe stop
 constexpr int kRtPriority = 80;
 constexpr std::size_t kRtStackPrefault = 256 * 1024;
 constexpr std::size_t kRingCapacity = 16384;  // 16 s of records at 1 kHz
 
-using RunTrajectory = TaskTrajectory;
 using Controller = WorkspaceController<kLwa4dDofs, double>;
 using Drives = hal::JointDrives<kLwa4dDofs, double>;
 using Stop = SafeStop<kLwa4dDofs, double>;
 
-constexpr const char* kRunHelp = R"(usage: spb run (WAYPOINTS.csv | --task NAME) --drives sim [--duration S] [--rt]
-               [--require-rt] [--cpu N] [--stop-after-overruns N] [--log FILE]
+constexpr const char* kRunHelp = R"(usage: spb run (WAYPOINTS.csv | --task NAME) --drives sim [OPTIONS]
+       spb run (WAYPOINTS.csv | --task NAME) --drives canopen --iface IFACE [--mode ip|vl]
+               [--first-node ID] [--exchange-ms N] [--stale-exchanges N] [OPTIONS]
+       spb run (WAYPOINTS.csv | --task NAME) --print-start
+OPTIONS: [--duration S] [--rt] [--require-rt] [--cpu N] [--stop-after-overruns N] [--log FILE]
 
 Runs the trajectory and the workspace controller in real time, one cycle per millisecond on
 CLOCK_MONOTONIC, against the joint drives named by --drives:
-  sim       the kinematic LWA4D of port/sim (no hardware)
-The arm starts with its flange on the first waypoint. The run ends after --duration (default:
+  sim       the kinematic LWA4D of port/sim (no hardware); it starts with its flange on the
+            first waypoint
+  canopen   the LWA4's seven CiA 402 joint modules on the SocketCAN interface IFACE, node ids
+            ID..ID+6 (default 3..9). --mode ip (default): interpolated position, the velocity
+            command integrated into 0x60C1 position targets; --mode vl: velocity targets
+            0x6042 in milli-degrees/s, which cannot exceed 32.767 degrees/s, so the controller's
+            joint velocity limits are capped there. The SYNC and PDO exchange runs every
+            --exchange-ms N ms (default 4; a period whose worst-case bus load at 1 Mbit/s is
+            over 80 % is refused); a joint whose TPDOs are missing for --stale-exchanges N
+            exchanges in a row (default 5) faults the group. Before the loop starts, every
+            node is reset, configured by SDO (heartbeats, sync timeout, PDO mappings read
+            back, mode) and enabled; the drives quick-stop on their own if the master's
+            heartbeat stops for 300 ms or the SYNC for about 100 ms. The arm must already
+            stand at the start configuration (the flange within 1 mm and 0.5 degrees of the
+            first waypoint); --print-start prints it.
+--print-start prints the start configuration (joint angles in degrees, comma-separated, as
+`spb virtual-arm --initial-deg` takes them) and exits.
+The run ends after --duration (default:
 last waypoint + 0.5 s), on Ctrl-C or SIGTERM, or on a fault; every end goes through the safe
 stop: the joint velocity command ramps to zero at <= 2 rad/s^2, then the drives are disabled.
-The safe stop is also entered on a drive fault or error, a measurement stale for 5 cycles, a
+The safe stop is also entered on a drive fault or error, a stale measurement (5 cycles; canopen: 6 exchanges), a
 non-finite or failed controller output, a missed watchdog (10 cycles), or with
 --stop-after-overruns N after N consecutive overruns (default: overruns are skipped and
 counted, never caught up in a burst).
@@ -75,16 +93,12 @@ Exit status: 0 completed or stopped on request, 1 a fault stopped it or a runtim
 2 invalid input or usage.
 )";
 
-// The drive back-ends `--drives` accepts. A new back-end (CANopen: --drives canopen --iface
-// IFACE) adds its name here, its check in parse_options() and its construction where
-// run_main() says "--drives".
-constexpr const char* kDriveNames = "sim";
-
 struct RunOptions {
   std::string input;
   std::string task;
-  std::string drives;
+  RunDriveOptions drives;
   std::string log;
+  bool print_start = false;
   double duration = -1.0;
   bool rt = false;
   bool require_rt = false;
@@ -116,8 +130,32 @@ int parse_options(int argc, char** argv, RunOptions& opt) {
     if (a == "--rt" || a == "--require-rt") {
       opt.rt = true;
       opt.require_rt = opt.require_rt || a == "--require-rt";
-    } else if ((a == "--task" || a == "--drives" || a == "--log") && has_value) {
-      (a == "--task" ? opt.task : a == "--drives" ? opt.drives : opt.log) = argv[++i];
+    } else if (a == "--print-start") {
+      opt.print_start = true;
+    } else if ((a == "--task" || a == "--drives" || a == "--log" || a == "--iface") && has_value) {
+      (a == "--task" ? opt.task : a == "--drives" ? opt.drives.name : a == "--iface" ? opt.drives.iface : opt.log) =
+          argv[++i];
+    } else if (a == "--first-node" && has_value) {
+      if (!parse_number(argv[++i], number) || number < 1.0 || number > 127.0 - (kLwa4dDofs - 1) ||
+          number != std::floor(number)) {
+        return usage_error("--first-node needs a node id from 1 to 121, got", argv[i]);
+      }
+      opt.drives.first_node = static_cast<int>(number);
+    } else if (a == "--mode" && has_value) {
+      const std::string mode = argv[++i];
+      if (mode != "ip" && mode != "vl") return usage_error("--mode needs ip or vl, got", argv[i]);
+      opt.drives.mode = mode == "vl" ? hal::canopen::OperationMode::Velocity
+                                     : hal::canopen::OperationMode::InterpolatedPosition;
+    } else if (a == "--stale-exchanges" && has_value) {
+      if (!parse_number(argv[++i], number) || number < 1.0 || number > 50.0 || number != std::floor(number)) {
+        return usage_error("--stale-exchanges needs a whole number from 1 to 50, got", argv[i]);
+      }
+      opt.drives.stale_exchanges = static_cast<int>(number);
+    } else if (a == "--exchange-ms" && has_value) {
+      if (!parse_number(argv[++i], number) || number < 1.0 || number > 100.0 || number != std::floor(number)) {
+        return usage_error("--exchange-ms needs a whole number of milliseconds from 1 to 100, got", argv[i]);
+      }
+      opt.drives.exchange_ms = static_cast<int>(number);
     } else if (a == "--duration" && has_value) {
       if (!parse_number(argv[++i], number) || number <= 0.0 || number > 1e6) {
         return usage_error("--duration needs a positive number of seconds, got", argv[i]);
@@ -141,12 +179,19 @@ int parse_options(int argc, char** argv, RunOptions& opt) {
     std::fprintf(stderr, "spb run: give either a waypoint file or --task NAME (see spb run --help)\n");
     return 2;
   }
-  if (opt.drives.empty()) {
-    std::fprintf(stderr, "spb run: --drives is required (available: %s)\n", kDriveNames);
+  if (opt.print_start) return -1;
+  const std::string& drives = opt.drives.name;
+  if (drives.empty()) {
+    std::fprintf(stderr, "spb run: --drives is required (available: %s)\n", kRunDriveNames);
     return 2;
   }
-  if (opt.drives != "sim") {
-    std::fprintf(stderr, "spb run: unknown drives '%s' (available: %s)\n", opt.drives.c_str(), kDriveNames);
+  if (drives != "sim" && drives != "canopen") {
+    std::fprintf(stderr, "spb run: unknown drives '%s' (available: %s)\n", drives.c_str(), kRunDriveNames);
+    return 2;
+  }
+  if ((drives == "canopen") == opt.drives.iface.empty()) {
+    std::fprintf(stderr, drives == "canopen" ? "spb run: --drives canopen needs --iface IFACE (e.g. can0, vcan0)\n"
+                                             : "spb run: --iface applies to --drives canopen only\n");
     return 2;
   }
   return -1;
@@ -203,7 +248,7 @@ int format_record(const Record& r, char* buf, std::size_t size) noexcept {
 // Everything the cycle touches. Built before the loop; the loop itself never allocates.
 struct Loop {
   hal::Clock* clock = nullptr;
-  const RunTrajectory* trajectory = nullptr;
+  const TaskTrajectory* trajectory = nullptr;
   Controller* controller = nullptr;
   Drives* drives = nullptr;
   Stop stop;
@@ -344,34 +389,49 @@ void print_latency(const char* name, const Executive::Histogram& h) {
   std::printf("  max %8.1f  (us, %" PRIu64 " cycles)\n", static_cast<double>(s.max.count()) / 1e3, s.count);
 }
 
+// Refuses to start when the measured flange pose is not on the first waypoint: the
+// controller would otherwise close a large error at full speed. Returns -1 or exit status 1.
+int check_start_pose(const Chain<kLwa4dDofs, double>& chain, const StartConfiguration& start, Drives& drives) {
+  constexpr double kPositionTolerance = 1e-3;                        // m
+  constexpr double kOrientationTolerance = 0.5 * std::numbers::pi / 180.0;  // rad
+  const auto m = drives.read();
+  const Pose<double> pose = chain.forward_kinematics(m.position);
+  const double dx = (pose.x - start.target.x).norm();
+  const double dq = rotation_vector(pose.q * start.target.q.conjugate()).norm();
+  if (m.valid && dx <= kPositionTolerance && dq <= kOrientationTolerance) return -1;
+  if (!m.valid) {
+    std::fprintf(stderr, "spb run: no valid joint measurement after enabling the drives\n");
+    return 1;
+  }
+  std::fprintf(stderr, "spb run: the flange is %.1f mm and %.2f degrees from the first waypoint; move the arm to the "
+               "start configuration first (degrees:", dx * 1e3, dq * 180.0 / std::numbers::pi);
+  for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(stderr, "%s%.3f", i > 0 ? "," : " ", start.phi(i) * 180.0 / std::numbers::pi);
+  std::fprintf(stderr, "; measured:");
+  for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(stderr, "%s%.3f", i > 0 ? "," : " ", m.position(i) * 180.0 / std::numbers::pi);
+  std::fprintf(stderr, ")\n");
+  return 1;
+}
+
 }  // namespace
 
 int run_main(int argc, char** argv) {
   RunOptions opt;
   if (const int status = parse_options(argc, argv, opt); status >= 0) return status;
-  auto trajectory = std::make_unique<RunTrajectory>();
+  auto trajectory = std::make_unique<TaskTrajectory>();
   if (const int status = load_task_or_file("run", opt.task, opt.input, *trajectory); status >= 0) return status;
 
   const auto chain = lwa4d_chain<double>();
   const Lwa4dVector nominal = lwa4d_nominal<double>();
-  Pose<double> first;
-  first.x = trajectory->waypoint(0).x;
-  first.q = trajectory->waypoint(0).q;
   StartConfiguration start;
-  if (const Status s = find_start_configuration(chain, first, nominal, start); !s.ok()) {
-    std::fprintf(stderr, "spb run: no start configuration: %s\n", to_string(s.error()));
-    return 1;
+  if (const int status = start_configuration_of("run", *trajectory, start); status >= 0) return status;
+  if (opt.print_start) {
+    for (int i = 0; i < kLwa4dDofs; ++i) std::printf("%s%.3f", i > 0 ? "," : "", start.phi(i) * 180.0 / std::numbers::pi);
+    std::printf("\n");
+    return 0;
   }
   auto controller = std::make_unique<Controller>(chain);
-  if (const Status s = controller->configure({}, lwa4d_limits<double>(), nominal); !s.ok()) {
+  if (const Status s = controller->configure({}, run_joint_limits(opt.drives), nominal); !s.ok()) {
     std::fprintf(stderr, "spb run: controller configuration: %s\n", to_string(s.error()));
-    return 1;
-  }
-  // --drives: construct the back-end named by opt.drives (only "sim" so far) as `drives`.
-  auto arm = std::make_unique<port::sim::KinematicArm>(start.phi);
-  Drives& drives = *arm;
-  if (const Status s = drives.enable(); !s.ok()) {
-    std::fprintf(stderr, "spb run: enabling the drives: %s\n", to_string(s.error()));
     return 1;
   }
 
@@ -380,14 +440,8 @@ int run_main(int argc, char** argv) {
   loop->clock = &clock;
   loop->trajectory = trajectory.get();
   loop->controller = controller.get();
-  loop->drives = &drives;
   loop->t0 = trajectory->start_time();
   loop->log = !opt.log.empty();
-  Stop::Config stop_config;
-  stop_config.max_deceleration = kStopDeceleration;
-  stop_config.period = kPeriod;
-  stop_config.stale_limit = kStaleCycles;
-  if (const Status s = loop->stop.configure(stop_config); !s.ok()) return 1;
 
   const double duration = opt.duration > 0.0 ? opt.duration : trajectory->end_time() - loop->t0 + 0.5;
   ExecutiveConfig config;
@@ -423,6 +477,14 @@ int run_main(int argc, char** argv) {
   }
   std::atomic<bool> done{false};
   std::thread progress;
+  // Ends the helper threads on an early exit; returns `status`.
+  const auto stop_threads = [&](int status) {
+    done.store(true);
+    if (progress.joinable()) progress.join();
+    if (writer) (void)writer->stop();
+    if (log != nullptr) std::fclose(log);
+    return status;
+  };
   const bool terminal = isatty(STDOUT_FILENO) == 1;
   if (terminal) {
     progress = std::thread([&] {
@@ -451,13 +513,7 @@ int run_main(int argc, char** argv) {
     const port::linux_::RtReport& report = rt_report;
     const int failures = port::linux_::print_rt_failures(
         report, stderr, opt.require_rt ? "spb run: error: real-time setup: " : "spb run: warning: real-time setup: ");
-    if (failures > 0 && opt.require_rt) {
-      done.store(true);
-      if (progress.joinable()) progress.join();
-      if (writer) (void)writer->stop();
-      if (log != nullptr) std::fclose(log);
-      return 1;
-    }
+    if (failures > 0 && opt.require_rt) return stop_threads(1);
     if (failures > 0) std::fprintf(stderr, "spb run: continuing without it (--require-rt makes this fatal)\n");
   } else if (opt.cpu >= 0) {
     port::linux_::RtOptions rt;
@@ -466,10 +522,29 @@ int run_main(int argc, char** argv) {
     (void)port::linux_::print_rt_failures(report, stderr, "spb run: warning: ");
   }
 
+  // The drives last: once CANopen drives are enabled they expect the exchange every period.
+  RunDrives run_drives;
+  if (const int status = run_drives.open(opt.drives, start.phi, clock); status >= 0) return stop_threads(status);
+  Drives& drives = run_drives.drives();
+  if (const int status = check_start_pose(chain, start, drives); status >= 0) {
+    drives.disable();
+    run_drives.drain(clock, 0.05);
+    return stop_threads(status);
+  }
+  loop->drives = &drives;
+  Stop::Config stop_config;
+  stop_config.max_deceleration = kStopDeceleration;
+  stop_config.period = kPeriod;
+  stop_config.stale_limit = run_drives.stale_cycles();
+  if (const Status s = loop->stop.configure(stop_config); !s.ok()) return stop_threads(1);
+  std::printf("drives: %s\n", run_drives.description().c_str());
+  std::fflush(stdout);
+
   g_executive.store(executive.get());
   install_signal_handlers();
   const Result<ExecutiveReport> result = executive->run(*loop);
   g_executive.store(nullptr);
+  run_drives.drain(clock, 0.05);  // the safe stop's disable reaches CANopen drives
 
   done.store(true);
   if (progress.joinable()) progress.join();
@@ -485,9 +560,13 @@ int run_main(int argc, char** argv) {
   const ExecutiveReport& r = result.value();
   std::printf("ended: %s", to_string(r.reason));
   if (r.reason == StopReason::Request && g_signal != 0) std::printf(" (%s)", g_signal == SIGINT ? "SIGINT" : "SIGTERM");
+  const hal::DriveState end_state = drives.status().state;
   std::printf(" at cycle %" PRIu64 "; safe stop %" PRIu64 " cycles, drives %s\n", r.stop_cycle,
               r.last_cycle - r.stop_cycle,
-              drives.status().state == hal::DriveState::Disabled ? "disabled" : "NOT disabled");
+              end_state == hal::DriveState::Disabled ? "disabled"
+              : end_state == hal::DriveState::Fault  ? "faulted (held in their safe state)"
+                                                      : "NOT disabled");
+  if (end_state == hal::DriveState::Fault) std::printf("drive fault: %s\n", run_drives.fault_description().c_str());
   std::printf("cycles: %" PRIu64 " run, %" PRIu64 " releases skipped; overruns: %" PRIu64 " (max %u in a row)\n",
               r.cycles_run, r.skipped_releases, r.overruns, r.max_consecutive_overruns);
   print_latency("release jitter", executive->jitter());

@@ -255,19 +255,8 @@ int sim_main(int argc, char** argv) {
   const auto chain = lwa4d_chain<double>();
   const auto limits = lwa4d_limits<double>();
   const Lwa4dVector nominal = lwa4d_nominal<double>();
-  Pose<double> first;
-  first.x = trajectory->waypoint(0).x;
-  first.q = trajectory->waypoint(0).q;
   StartConfiguration start;
-  if (const Status s = find_start_configuration(chain, first, nominal, start); !s.ok()) {
-    std::fprintf(stderr, "spb sim: no start configuration: %s\n", to_string(s.error()));
-    return 1;
-  }
-  if (start.position_error > 1e-6 || start.orientation_error > 1e-6) {
-    std::fprintf(stderr, "spb sim: warning: first waypoint not reached from the nominal configuration "
-                 "(remaining %.3g m, %.3g rad); starting there anyway\n",
-                 start.position_error, start.orientation_error);
-  }
+  if (const int status = start_configuration_of("sim", *trajectory, start); status >= 0) return status;
 
   Controller controller(chain);
   if (const Status s = controller.configure({}, limits, nominal); !s.ok()) {

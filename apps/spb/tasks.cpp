@@ -126,6 +126,7 @@ Status find_start_configuration(const Chain<kLwa4dDofs, double>& chain, const Po
   if (const Status s = controller.configure(config, lwa4d_limits<double>(), nominal); !s.ok()) return s;
   const Sample<double> ref = hold_reference(target);
   out = StartConfiguration{};
+  out.target = target;
   out.phi = nominal;
   WorkspaceController<kLwa4dDofs, double>::Command cmd;
   const auto steps = static_cast<long>(max_time / config.period);
@@ -138,6 +139,24 @@ Status find_start_configuration(const Chain<kLwa4dDofs, double>& chain, const Po
     out.phi += cmd.velocity * config.period;
   }
   return Status();
+}
+
+int start_configuration_of(const char* command, const TaskTrajectory& trajectory, StartConfiguration& out) {
+  Pose<double> first;
+  first.x = trajectory.waypoint(0).x;
+  first.q = trajectory.waypoint(0).q;
+  if (const Status s = find_start_configuration(lwa4d_chain<double>(), first, lwa4d_nominal<double>(), out); !s.ok()) {
+    std::fprintf(stderr, "spb %s: no start configuration: %s\n", command, to_string(s.error()));
+    return 1;
+  }
+  out.target = first;
+  if (out.position_error > 1e-6 || out.orientation_error > 1e-6) {
+    std::fprintf(stderr,
+                 "spb %s: warning: first waypoint not reached from the nominal configuration "
+                 "(remaining %.3g m, %.3g rad); starting there anyway\n",
+                 command, out.position_error, out.orientation_error);
+  }
+  return -1;
 }
 
 }  // namespace spb::app

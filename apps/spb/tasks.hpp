@@ -44,6 +44,7 @@ int load_task_or_file(const char* command, const std::string& task, const std::s
 
 /// Result of find_start_configuration().
 struct StartConfiguration {
+  Pose<double> target;                    ///< the flange pose sought (the first waypoint's)
   Lwa4dVector phi = Lwa4dVector::Zero();  ///< joint angles (rad)
   double position_error = 0.0;            ///< remaining |x - x_target| (m)
   double orientation_error = 0.0;         ///< remaining rotation angle to the target (rad)
@@ -57,5 +58,11 @@ struct StartConfiguration {
 Status find_start_configuration(const Chain<kLwa4dDofs, double>& chain, const Pose<double>& target,
                                 const Lwa4dVector& nominal, StartConfiguration& out,
                                 double max_time = 30.0);
+
+/// The start configuration of `trajectory`: find_start_configuration() toward its first
+/// waypoint from the LWA4D's nominal configuration. Returns -1, or exit status 1 after one line
+/// on stderr ("spb COMMAND: no start configuration: ..."); warns on stderr when the waypoint
+/// is not reached exactly (the result is then the closest configuration found).
+int start_configuration_of(const char* command, const TaskTrajectory& trajectory, StartConfiguration& out);
 
 }  // namespace spb::app
