@@ -3,18 +3,46 @@
 # the host kernel has vcan0 up). Label "hil". Exit status 77 (VM unavailable) is a skip.
 # The VM has vcan0, vcan1 and two emulated SJA1000 controllers (kvaser_pci) on one bus, can0
 # and can1, and 2 CPUs so a sender can outrun the emulated controller (transmit-full tests).
+# The tests run alone (RUN_SERIAL): the VM's emulated CPUs need the host's cores.
+#
+# The timed tests (a 1 kHz CANopen master, `spb run` and `spb virtual-arm`) must keep their
+# rate on the emulated CPUs, which an ASan build cannot (about 1 ms per control cycle under
+# QEMU without KVM). Outside a Release build they are therefore built, with the `spb` they
+# start, in a Release sub-build by the test hil_release_build (a fixture), and run from there.
+set(timed canopen_master_test run_canopen_test)
+set(release_dir ${CMAKE_CURRENT_BINARY_DIR}/release)
+if(NOT CMAKE_BUILD_TYPE STREQUAL "Release")
+  set(targets spb)
+  foreach(stem ${timed})
+    list(APPEND targets hil_${stem})
+  endforeach()
+  list(JOIN targets " " targets)
+  add_test(NAME hil_release_build
+    COMMAND sh -c "${CMAKE_COMMAND} -S ${PROJECT_SOURCE_DIR} -B ${release_dir} -DCMAKE_BUILD_TYPE=Release \\
+      -DSPB_BUILD_BENCH=OFF >/dev/null && ${CMAKE_COMMAND} --build ${release_dir} -j2 --target ${targets}")
+  set_tests_properties(hil_release_build PROPERTIES LABELS hil FIXTURES_SETUP hil_release TIMEOUT 1800)
+endif()
+
 file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(source ${tests})
   get_filename_component(stem ${source} NAME_WE)
   set(name hil_${stem})
-  add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE spb_port_linux spb_test_support GTest::gtest GTest::gtest_main)
-  target_compile_definitions(${name} PRIVATE SPB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    SPB_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  spb_warnings(${name})
+  if(stem IN_LIST timed AND NOT CMAKE_BUILD_TYPE STREQUAL "Release")
+    set(binary ${release_dir}/tests/hil/${name})
+  else()
+    add_executable(${name} ${source})
+    target_link_libraries(${name} PRIVATE spb_port_linux spb_test_support GTest::gtest GTest::gtest_main)
+    target_compile_definitions(${name} PRIVATE SPB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+      SPB_BINARY_DIR="${PROJECT_BINARY_DIR}")
+    spb_warnings(${name})
+    set(binary $<TARGET_FILE:${name}>)
+  endif()
   add_test(NAME ${name}
     COMMAND ${PROJECT_SOURCE_DIR}/scripts/vm/hil-run --vcans 2 --can-controllers 2 --smp 2 --timeout 900
-      -- $<TARGET_FILE:${name}>)
+      -- ${binary})
   set_tests_properties(${name} PROPERTIES LABELS hil TIMEOUT 1000 SKIP_RETURN_CODE 77
-    RESOURCE_LOCK spb_vm)
+    RESOURCE_LOCK spb_vm RUN_SERIAL TRUE)
+  if(stem IN_LIST timed AND NOT CMAKE_BUILD_TYPE STREQUAL "Release")
+    set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED hil_release)
+  endif()
 endforeach()

@@ -2,20 +2,14 @@
 // SocketCanBus, this process, 1 kHz on the monotonic clock) against `spb virtual-arm` (a
 // separate process), with `candump -L` recording the bus. The normal run's log is checked by
 // an independent script (tests/hil/check_canopen_candump.py) for the NMT/SDO start-up
-// sequence, the SYNC period and the PDO contents. Fault runs: EMCY, a silent drive, a node
-// reset mid-run, and loss of the master's heartbeat (the drives must stop on their own).
-//
-// Status (first VM run, QEMU TCG, 1 vCPU): only the silent-drive scenario passes. The others
-// are DISABLED_ until fixed: candump -L lost frames under TCG (the checker then reports SDO
-// requests without answers), the 2 s tracking drifted 4.8 % behind (the master loop stalls
-// for tens of ms on the emulated CPU: 65 stale reads in 2000 cycles), and after the first
-// test the next master could not reach Operation Enabled within 2.5 s. See the report of
-// issue 7 for the numbers and what remains.
+// sequence, the SYNC period and the PDO contents. Fault runs, each ending in the group's
+// Fault state (every joint sent to Quick Stop) and, where recovery is defined, re-enabled
+// through a full re-initialisation: EMCY, node reset mid-run, silent drive, wrong TPDO length,
+// missed TPDOs, bus-off, loss of the master's heartbeat (the drives stop on their own), and
+// an SDO timeout or abort at start-up (no recovery: the node stays unusable).
+// Timeouts are generous (hil_config): the VM is QEMU without KVM, with millisecond stalls.
 
 #include <gtest/gtest.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <time.h>
 
 #include <chrono>
@@ -29,8 +23,6 @@
 #include "spb/hal/canopen/canopen_drives.hpp"
 #include "spb/port/linux/socket_can_bus.hpp"
 
-extern char** environ;
-
 namespace {
 
 using namespace std::chrono_literals;
@@ -41,27 +33,8 @@ namespace co = spb::hal::canopen;
 constexpr int kDofs = 7;
 constexpr const char* kIface = "vcan0";
 
-std::string out_dir() {
-  const char* d = std::getenv("SPB_VM_OUT");
-  return d != nullptr ? d : "/tmp";
-}
-
-pid_t spawn(const std::vector<std::string>& args) {
-  std::vector<char*> argv;
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  pid_t pid = -1;
-  if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0) return -1;
-  return pid;
-}
-
-int stop(pid_t pid) {
-  if (pid <= 0) return -1;
-  kill(pid, SIGTERM);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
+using spb::test::spawn_process;
+using spb::test::stop_process;
 
 // Generous timeouts: QEMU without KVM has millisecond-scale scheduling jitter.
 co::CanopenConfig<kDofs> hil_config() {
@@ -114,6 +87,16 @@ struct Master {
     return drives.status().state == DriveState::Enabled;
   }
 
+  // Joint i's phase, fault and configuration step, for failure messages.
+  std::string describe(int i) const {
+    const co::CanopenJoint& j = drives.joint(i);
+    char text[160];
+    std::snprintf(text, sizeof text, "joint %d: %s, fault %s, configuration step %zu, statusword 0x%04X", i,
+                  co::to_string(j.phase()), co::to_string(j.fault_cause()), j.config_step(),
+                  static_cast<unsigned>(j.statusword()));
+    return text;
+  }
+
   spb::port::linux_::SocketCanBus bus;
   spb::Status open_status;
   co::CanopenDrives<kDofs> drives{bus, hil_config()};
@@ -125,10 +108,10 @@ struct Arm {
     std::vector<std::string> args = {std::string(SPB_BINARY_DIR) + "/apps/spb", "virtual-arm", "--iface", kIface,
                                      "--duration", "60"};
     args.insert(args.end(), faults.begin(), faults.end());
-    pid = spawn(args);
+    pid = spawn_process(args);
     std::this_thread::sleep_for(300ms);
   }
-  ~Arm() { stop(pid); }
+  ~Arm() { stop_process(pid); }
   pid_t pid;
 };
 
@@ -145,16 +128,15 @@ Eigen::Matrix<double, kDofs, 1> command() {
   return v;
 }
 
-TEST_F(CanopenHil, DISABLED_StartsTracksAndTheCandumpLogPassesTheIndependentCheck) {
-  const std::string log = out_dir() + "/canopen_normal.log";
-  const pid_t dump = spawn({"/bin/sh", "-c", "exec candump -L " + std::string(kIface) + " > " + log});
-  std::this_thread::sleep_for(200ms);
+TEST_F(CanopenHil, StartsTracksAndTheCandumpLogPassesTheIndependentCheck) {
+  const std::string log = spb::test::vm_out_dir() + "/canopen_normal.log";
+  spb::test::CandumpRecorder dump(kIface, log);
   {
     Arm arm({});
     Master m;
     ASSERT_TRUE(m.open_status.ok()) << m.bus.error_message();
     const Nanoseconds t0 = m.now();
-    ASSERT_TRUE(m.enable(5s)) << co::to_string(m.drives.joint(0).fault_cause());
+    ASSERT_TRUE(m.enable(5s)) << m.describe(0);
     std::printf("start-up to Operation Enabled: %.1f ms\n", static_cast<double>((m.now() - t0).count()) * 1e-6);
     m.run(50ms);
     const auto before = m.drives.read();
@@ -165,7 +147,7 @@ TEST_F(CanopenHil, DISABLED_StartsTracksAndTheCandumpLogPassesTheIndependentChec
       invalid += m.drives.read().valid ? 0 : 1;
       return m.drives.status().state != DriveState::Enabled;
     });
-    ASSERT_EQ(m.drives.status().state, DriveState::Enabled) << co::to_string(m.drives.joint(0).fault_cause());
+    ASSERT_EQ(m.drives.status().state, DriveState::Enabled) << m.describe(0);
     const double elapsed = static_cast<double>((m.now() - t1).count()) * 1e-9;
     const auto after = m.drives.read();
     ASSERT_TRUE(after.valid);
@@ -178,49 +160,122 @@ TEST_F(CanopenHil, DISABLED_StartsTracksAndTheCandumpLogPassesTheIndependentChec
     m.drives.disable();
     m.run(50ms);
   }
-  stop(dump);
+  ASSERT_TRUE(dump.stop()) << "no candump log";
   const std::string check = "python3 " + std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py " + log +
                             " --nodes 3-9 --sync-period-ms 4";
   EXPECT_EQ(std::system(check.c_str()), 0) << check;
 }
 
-void expect_fault_then_recover(Master& m, int joint, co::JointFault cause, Nanoseconds fault_within) {
-  const Nanoseconds t = m.now();
-  m.run(fault_within, [&] { return m.drives.status().state == DriveState::Fault; });
-  ASSERT_EQ(m.drives.status().state, DriveState::Fault);
-  std::printf("fault %s on joint %d detected after %.1f ms\n", co::to_string(m.drives.joint(joint).fault_cause()), joint,
-              static_cast<double>((m.now() - t).count()) * 1e-6);
-  EXPECT_EQ(m.drives.status().fault_joint, joint);
-  EXPECT_EQ(m.drives.joint(joint).fault_cause(), cause);
-  ASSERT_TRUE(m.enable(5s)) << co::to_string(m.drives.joint(joint).fault_cause());
+// Enables the group and commands command(): the start of every mid-run fault scenario.
+void enable_and_move(Master& m) {
+  ASSERT_TRUE(m.open_status.ok()) << m.bus.error_message();
+  ASSERT_TRUE(m.enable(5s)) << m.describe(0);
+  ASSERT_TRUE(m.drives.command_velocity(command()).ok());
+}
+
+// Re-enables a faulted group (a full re-initialisation) and checks that it runs again.
+void expect_recovery(Master& m, int joint) {
+  ASSERT_TRUE(m.enable(5s)) << m.describe(joint);
   ASSERT_TRUE(m.drives.command_velocity(command()).ok());
   m.run(200ms);
-  EXPECT_EQ(m.drives.status().state, DriveState::Enabled);
+  EXPECT_EQ(m.drives.status().state, DriveState::Enabled) << m.describe(joint);
 }
 
-TEST_F(CanopenHil, DISABLED_EmcyFaultsAndRecovers) {
+// Waits for the group to fault on `joint` with `cause` and the fault code `code`, checks that
+// the fault stays latched for `latched` (the injected fault is over by then), then re-enables
+// the group and checks that it runs again.
+void expect_fault_then_recover(Master& m, int joint, co::JointFault cause, std::uint32_t code, Nanoseconds fault_within,
+                               Nanoseconds latched = 300ms) {
+  m.run(fault_within, [&] { return m.drives.status().state == DriveState::Fault; });
+  ASSERT_EQ(m.drives.status().state, DriveState::Fault);
+  std::printf("fault %s (code 0x%X) on joint %d, %.1f ms after its last TPDO\n",
+              co::to_string(m.drives.joint(joint).fault_cause()), static_cast<unsigned>(m.drives.status().fault_code),
+              joint, static_cast<double>((m.now() - m.drives.joint(joint).stamp()).count()) * 1e-6);
+  EXPECT_EQ(m.drives.status().fault_joint, joint);
+  EXPECT_EQ(m.drives.joint(joint).fault_cause(), cause);
+  EXPECT_EQ(m.drives.status().fault_code, code);
+  m.run(latched);
+  EXPECT_EQ(m.drives.status().state, DriveState::Fault) << "a fault stays latched until the group is re-enabled";
+  expect_recovery(m, joint);
+}
+
+TEST_F(CanopenHil, EmcyFaultsAndRecovers) {
   Arm arm({"--emcy", "2@3.0:4310"});
   Master m;
-  ASSERT_TRUE(m.open_status.ok());
-  ASSERT_TRUE(m.enable(2500ms));
-  ASSERT_TRUE(m.drives.command_velocity(command()).ok());
-  expect_fault_then_recover(m, 2, co::JointFault::Emcy, 3s);
-  EXPECT_NE(m.drives.joint(2).last_emcy().error_code, 0);
+  ASSERT_NO_FATAL_FAILURE(enable_and_move(m));
+  expect_fault_then_recover(m, 2, co::JointFault::Emcy, 0x4310, 3s);
 }
 
-TEST_F(CanopenHil, DISABLED_NodeResetMidRunFaultsAndRecovers) {
+TEST_F(CanopenHil, NodeResetMidRunFaultsAndRecovers) {
   Arm arm({"--reset", "5@3.0"});
   Master m;
+  ASSERT_NO_FATAL_FAILURE(enable_and_move(m));
+  expect_fault_then_recover(m, 5, co::JointFault::UnexpectedBoot, co::emcy_code::kGeneric, 3s);
+}
+
+TEST_F(CanopenHil, WrongPdoLengthFaultsAndRecovers) {
+  Arm arm({"--wrong-pdo-length", "3@3.0:0.2"});  // TPDO3 with 6 bytes instead of 8 for 0.2 s
+  Master m;
+  ASSERT_NO_FATAL_FAILURE(enable_and_move(m));
+  expect_fault_then_recover(m, 3, co::JointFault::PdoLength, co::emcy_code::kPdoLength, 3s);
+}
+
+TEST_F(CanopenHil, MissedPdosFaultAfterTheStaleLimitAndRecover) {
+  // 40 SYNCs without TPDOs from joint 1: past the 25-cycle stale limit of hil_config().
+  Arm arm({"--drop-pdos", "1@3.0:40"});
+  Master m;
+  ASSERT_NO_FATAL_FAILURE(enable_and_move(m));
+  int stale = 0;
+  m.run(3s, [&] {
+    stale += m.drives.read().valid ? 0 : 1;
+    return m.drives.status().state == DriveState::Fault;
+  });
+  EXPECT_GE(stale, 25 * 4) << "the measurement is marked stale before the fault";
+  expect_fault_then_recover(m, 1, co::JointFault::PdoTimeout, co::emcy_code::kRpdoTimeout, 1s);
+}
+
+TEST_F(CanopenHil, BusOffFaultsEveryJointAndTheGroupRestartsAfterTheControllerDoes) {
+  Arm arm({"--bus-off", "3.0:0.2"});  // error frame 'bus-off', then 'restarted' 0.2 s later
+  Master m;
+  ASSERT_NO_FATAL_FAILURE(enable_and_move(m));
+  m.run(3s, [&] { return m.drives.status().state == DriveState::Fault; });
+  ASSERT_EQ(m.drives.status().state, DriveState::Fault);
+  EXPECT_EQ(m.drives.status().fault_code, co::emcy_code::kBusOffRecovered);
+  for (int i = 0; i < kDofs; ++i) EXPECT_EQ(m.drives.joint(i).fault_cause(), co::JointFault::BusOff) << i;
+  EXPECT_FALSE(m.drives.command_velocity(command()).ok()) << "no setpoint while bus-off";
+  m.run(500ms);  // the controller restarts
+  EXPECT_GE(m.bus.status().restart_count, 1U);
+  expect_recovery(m, 0);
+}
+
+// Start-up against a node whose SDO server misbehaves: the group must end in Fault on that
+// joint with the SDO's cause and code, and refuse setpoints.
+void expect_start_up_fault(const std::vector<std::string>& arm_fault, int joint, co::JointFault cause,
+                           std::uint32_t code) {
+  Arm arm(arm_fault);
+  Master m;
   ASSERT_TRUE(m.open_status.ok());
-  ASSERT_TRUE(m.enable(2500ms));
-  expect_fault_then_recover(m, 5, co::JointFault::UnexpectedBoot, 3s);
+  EXPECT_FALSE(m.enable(5s));
+  ASSERT_EQ(m.drives.status().state, DriveState::Fault) << m.describe(joint);
+  EXPECT_EQ(m.drives.status().fault_joint, joint);
+  EXPECT_EQ(m.drives.joint(joint).fault_cause(), cause);
+  EXPECT_EQ(m.drives.status().fault_code, code);
+  EXPECT_FALSE(m.drives.command_velocity(command()).ok());
+}
+
+TEST_F(CanopenHil, AnUnansweredSdoAtStartUpIsASdoTimeoutFault) {
+  expect_start_up_fault({"--sdo-mute", "2"}, 2, co::JointFault::SdoTimeout, co::sdo_abort::kTimeout);
+}
+
+TEST_F(CanopenHil, AnAbortedSdoAtStartUpIsASdoAbortFaultWithTheAbortCode) {
+  // The TPDO1 mapping object refused.
+  expect_start_up_fault({"--sdo-abort", "4:1A00"}, 4, co::JointFault::SdoAbort, co::sdo_abort::kGeneral);
 }
 
 TEST_F(CanopenHil, SilentDriveFaultsAndRecoversWhenItReturns) {
   Arm arm({"--silent", "4@3.0:1.0"});
   Master m;
-  ASSERT_TRUE(m.open_status.ok());
-  ASSERT_TRUE(m.enable(2500ms));
+  ASSERT_NO_FATAL_FAILURE(enable_and_move(m));
   const Nanoseconds t = m.now();
   m.run(3500ms, [&] { return m.drives.status().state == DriveState::Fault; });
   ASSERT_EQ(m.drives.status().state, DriveState::Fault);
@@ -231,12 +286,10 @@ TEST_F(CanopenHil, SilentDriveFaultsAndRecoversWhenItReturns) {
   ASSERT_TRUE(m.enable(5s));
 }
 
-TEST_F(CanopenHil, DISABLED_MasterHeartbeatLossStopsTheDrives) {
+TEST_F(CanopenHil, MasterHeartbeatLossStopsTheDrives) {
   Arm arm({});
   Master m;
-  ASSERT_TRUE(m.open_status.ok());
-  ASSERT_TRUE(m.enable(5s));
-  ASSERT_TRUE(m.drives.command_velocity(command()).ok());
+  ASSERT_NO_FATAL_FAILURE(enable_and_move(m));
   m.run(200ms);
   std::this_thread::sleep_for(1500ms);  // the master hangs: no heartbeat, no SYNC
   // On return it finds the drives faulted by their heartbeat consumers (EMCY 0x8130).

@@ -7,15 +7,23 @@
 #include <linux/can/raw.h>
 #include <net/if.h>
 #include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "spb/port/linux/socket_can_bus.hpp"
+
+extern "C" char** environ;
 
 namespace spb::test {
 
@@ -85,6 +93,63 @@ inline bool receive_within(port::linux_::SocketCanBus& bus, hal::CanFrame& frame
     poll(&p, 1, static_cast<int>(left.count() < 100 ? left.count() : 100));
   }
 }
+
+/// The folder for logs that outlive the VM (SPB_VM_OUT), else /tmp.
+inline std::string vm_out_dir() {
+  const char* d = std::getenv("SPB_VM_OUT");
+  return d != nullptr ? d : "/tmp";
+}
+
+/// Starts `args` (args[0] a path) as a child process; its pid, or -1.
+inline pid_t spawn_process(const std::vector<std::string>& args) {
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  pid_t pid = -1;
+  if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0) return -1;
+  return pid;
+}
+
+/// Sends SIGTERM to a child started by spawn_process and waits: its exit status, or -1 when
+/// it did not exit normally.
+inline int stop_process(pid_t pid) {
+  if (pid <= 0) return -1;
+  kill(pid, SIGTERM);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+/// `candump -L` of one interface into a log file, for the independent checker. It writes to
+/// a local file with a 4 MiB socket buffer (the VM's shared folder is too slow to keep up,
+/// and a busy emulated CPU would otherwise make the socket drop frames); stop() ends it and
+/// copies the log to `path`.
+class CandumpRecorder {
+ public:
+  CandumpRecorder(const std::string& iface, std::string path)
+      : path_(std::move(path)), local_("/tmp/spb-candump-" + std::to_string(getpid()) + ".log") {
+    pid_ = spawn_process({"/bin/sh", "-c", "exec candump -L -r 4194304 " + iface + " > " + local_});
+    usleep(200'000);  // candump is listening before the caller starts the traffic
+  }
+  ~CandumpRecorder() { stop(); }
+  CandumpRecorder(const CandumpRecorder&) = delete;
+  CandumpRecorder& operator=(const CandumpRecorder&) = delete;
+  /// Ends the recording; true when the log reached `path`.
+  bool stop() {
+    if (pid_ <= 0) return copied_;
+    usleep(100'000);  // the last frames reach the log
+    stop_process(pid_);
+    pid_ = -1;
+    copied_ = std::system(("cp " + local_ + " " + path_ + " && rm -f " + local_).c_str()) == 0;
+    return copied_;
+  }
+
+ private:
+  std::string path_;
+  std::string local_;
+  pid_t pid_ = -1;
+  bool copied_ = false;
+};
 
 /// Runs a shell command (VM setup such as 'ip link add'); true when it exits 0.
 inline bool shell(const std::string& command) { return std::system(command.c_str()) == 0; }

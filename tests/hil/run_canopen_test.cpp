@@ -1,0 +1,158 @@
+// Hardware-in-the-loop of the whole program over vcan0 (in the test VM): `spb virtual-arm`
+// (seven PRL+-like CiA 402 nodes) and `spb run --task screw --drives canopen` as separate
+// processes, `candump -L` recording the bus. The run must complete the screwing task within
+// the tracking bounds below, and the candump log must pass the independent checker
+// (tests/hil/check_canopen_candump.py): NMT/SDO start-up, SYNC period, PDO contents.
+// A second run injects an EMCY mid-task: spb run must stop at once (the group has put every
+// joint into Quick Stop), name the joint and the code, and exit 1.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <sys/wait.h>
+
+#include "hil_support.hpp"
+#include "run_command.hpp"
+
+namespace {
+
+using namespace std::chrono_literals;
+using spb::test::lines;
+using spb::test::numbers;
+using spb::test::spawn_process;
+using spb::test::stop_process;
+
+constexpr const char* kIface = "vcan0";
+// Real-time scheduling in the VM, and 10 exchanges (40 ms) of missing TPDOs tolerated: the
+// emulated CPUs stall for tens of milliseconds now and then (5, the default, is for hardware).
+const std::string kRunOptions = " --rt --stale-exchanges 10";
+
+// Tracking bounds of the CANopen run in the VM. The measurement reaches the controller one to
+// two 4 ms exchanges late, and the emulated CPUs stall for up to tens of milliseconds: the
+// loop then skips releases (the reference keeps wall-clock time) while the drives hold their
+// last target, so the error grows by the flange speed times the stall (up to 0.87 rad/s and
+// 0.1 m/s in this task). The kinematic simulation, without either, stays at micrometres.
+constexpr double kMaxPositionError = 5e-3;     // m
+constexpr double kMaxOrientationError = 0.06;  // rad
+
+std::string spb() { return std::string(SPB_BINARY_DIR) + "/apps/spb"; }
+
+struct Ran {
+  int exit_status = -1;
+  std::string out;
+  std::string err;
+};
+
+// Runs a shell command with its output in the VM's writable folder (the build tree, where
+// run_command() keeps its files, is read-only in the VM).
+Ran run(const std::string& command) {
+  const std::string base = spb::test::vm_out_dir() + "/run_canopen_cmd";
+  const int status = std::system((command + " > " + base + ".out 2> " + base + ".err").c_str());
+  Ran r;
+  r.exit_status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = spb::test::read_file(base + ".out");
+  r.err = spb::test::read_file(base + ".err");
+  return r;
+}
+
+// Telemetry columns (see the header written by spb run --log).
+constexpr std::size_t kState = 4;
+constexpr std::size_t kPositionError = 26;
+constexpr std::size_t kOrientationError = 27;
+
+struct Telemetry {
+  int armed_cycles = 0;
+  double last_armed_cycle = -1.0;
+  double max_position_error = 0.0;
+  double max_orientation_error = 0.0;
+  int last_state = -1;
+};
+
+Telemetry read_telemetry(const std::string& path) {
+  Telemetry t;
+  const std::vector<std::string> rows = lines(spb::test::read_file(path));
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    const std::vector<double> v = numbers(rows[i]);
+    if (v.size() <= kOrientationError) continue;
+    t.last_state = static_cast<int>(v[kState]);
+    if (t.last_state != 0) continue;  // SafeStopState::Armed
+    ++t.armed_cycles;
+    t.last_armed_cycle = v[0];
+    t.max_position_error = std::max(t.max_position_error, v[kPositionError]);
+    t.max_orientation_error = std::max(t.max_orientation_error, v[kOrientationError]);
+  }
+  return t;
+}
+
+class RunCanopenHil : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!spb::test::has_interface(kIface)) GTEST_SKIP() << kIface << " absent (run through scripts/vm/hil-run)";
+    const auto start = run(spb() + " run --task screw --print-start");
+    ASSERT_EQ(start.exit_status, 0) << start.err;
+    initial_deg = lines(start.out).at(0);
+  }
+  pid_t start_arm(std::vector<std::string> faults) {
+    std::vector<std::string> args = {spb(),         "virtual-arm", "--iface", kIface, "--duration", "120", "--rt",
+                                     "--initial-deg", initial_deg};
+    args.insert(args.end(), faults.begin(), faults.end());
+    const pid_t pid = spawn_process(args);
+    std::this_thread::sleep_for(300ms);
+    return pid;
+  }
+  std::string initial_deg;
+};
+
+TEST_F(RunCanopenHil, ScrewTaskCompletesWithinBoundsAndTheBusLogPassesTheIndependentCheck) {
+  const std::string dir = spb::test::vm_out_dir();
+  const std::string dump_log = dir + "/run_canopen.candump";
+  const std::string telemetry = dir + "/run_canopen.csv";
+  spb::test::CandumpRecorder dump(kIface, dump_log);
+  const pid_t arm = start_arm({});
+  const Ran ran = run(spb() + " run --task screw --drives canopen --iface " + kIface + kRunOptions + " --log " + telemetry);
+  stop_process(arm);
+  ASSERT_TRUE(dump.stop()) << "no candump log";
+  std::printf("%s%s", ran.out.c_str(), ran.err.c_str());
+  ASSERT_EQ(ran.exit_status, 0) << ran.err;
+  EXPECT_NE(ran.out.find("ended: completed"), std::string::npos) << ran.out;
+  EXPECT_NE(ran.out.find("drives disabled"), std::string::npos) << ran.out;
+
+  const Telemetry t = read_telemetry(telemetry);
+  std::printf("telemetry: %d cycles run of %.0f, max position error %.3g m, max orientation error %.3g rad\n",
+              t.armed_cycles, t.last_armed_cycle + 1, t.max_position_error, t.max_orientation_error);
+  EXPECT_GE(t.last_armed_cycle, 11700);  // the whole 11.8 s task (skipped releases are not logged)
+  EXPECT_LT(t.max_position_error, kMaxPositionError);
+  EXPECT_LT(t.max_orientation_error, kMaxOrientationError);
+
+  const std::string check = "python3 " + std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py " +
+                            dump_log + " --nodes 3-9 --sync-period-ms 4";
+  EXPECT_EQ(std::system(check.c_str()), 0) << check;
+}
+
+TEST_F(RunCanopenHil, AnEmcyMidTaskEndsInTheSafeStopWithTheDrivesDisabled) {
+  const std::string telemetry = spb::test::vm_out_dir() + "/run_canopen_emcy.csv";
+  // Five seconds after the drives are enabled, in the middle of the task, while the arm moves.
+  const pid_t arm = start_arm({"--fault-clock", "enabled", "--emcy", "3@5.0:7310"});
+  const Ran ran = run(spb() + " run --task screw --drives canopen --iface " + kIface + kRunOptions + " --log " + telemetry);
+  stop_process(arm);
+  std::printf("%s%s", ran.out.c_str(), ran.err.c_str());
+  EXPECT_EQ(ran.exit_status, 1) << ran.out << ran.err;
+  EXPECT_NE(ran.out.find("ended: drive fault"), std::string::npos) << ran.out;
+  EXPECT_NE(ran.out.find("drives faulted"), std::string::npos) << ran.out;
+  EXPECT_NE(ran.out.find("drive fault: joint 4 (node 6) fault: EMCY received (code 0x00007310)"), std::string::npos)
+      << ran.out;
+  const Telemetry t = read_telemetry(telemetry);
+  // The EMCY came 5 s after the drives were enabled, and the loop starts right after that.
+  EXPECT_GT(t.last_armed_cycle, 4000);
+  EXPECT_LT(t.last_armed_cycle, 5500);
+  EXPECT_LT(t.max_position_error, kMaxPositionError);
+}
+
+}  // namespace
