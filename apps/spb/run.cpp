@@ -75,8 +75,9 @@ CLOCK_MONOTONIC, against the joint drives named by --drives:
 The run ends after --duration (default:
 last waypoint + 0.5 s), on Ctrl-C or SIGTERM, or on a fault; every end goes through the safe
 stop: the joint velocity command ramps to zero at <= 2 rad/s^2, then the drives are disabled.
-The safe stop is also entered on a drive fault or error, a stale measurement (5 cycles; canopen: 6 exchanges), a
-non-finite or failed controller output, a missed watchdog (10 cycles), or with
+The safe stop is also entered on a drive fault or error, a measurement stale for 5 cycles
+(canopen: for --stale-exchanges + 1 exchanges), a non-finite or failed controller output, a
+missed watchdog (10 cycles), or with
 --stop-after-overruns N after N consecutive overruns (default: overruns are skipped and
 counted, never caught up in a burst).
 
@@ -389,6 +390,11 @@ void print_latency(const char* name, const Executive::Histogram& h) {
   std::printf("  max %8.1f  (us, %" PRIu64 " cycles)\n", static_cast<double>(s.max.count()) / 1e3, s.count);
 }
 
+// Joint angles in degrees, comma-separated (the form `spb virtual-arm --initial-deg` takes).
+void print_degrees(std::FILE* out, const Lwa4dVector& phi) {
+  for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(out, "%s%.3f", i > 0 ? "," : "", phi(i) * 180.0 / std::numbers::pi);
+}
+
 // Refuses to start when the measured flange pose is not on the first waypoint: the
 // controller would otherwise close a large error at full speed. Returns -1 or exit status 1.
 int check_start_pose(const Chain<kLwa4dDofs, double>& chain, const StartConfiguration& start, Drives& drives) {
@@ -404,10 +410,10 @@ int check_start_pose(const Chain<kLwa4dDofs, double>& chain, const StartConfigur
     return 1;
   }
   std::fprintf(stderr, "spb run: the flange is %.1f mm and %.2f degrees from the first waypoint; move the arm to the "
-               "start configuration first (degrees:", dx * 1e3, dq * 180.0 / std::numbers::pi);
-  for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(stderr, "%s%.3f", i > 0 ? "," : " ", start.phi(i) * 180.0 / std::numbers::pi);
-  std::fprintf(stderr, "; measured:");
-  for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(stderr, "%s%.3f", i > 0 ? "," : " ", m.position(i) * 180.0 / std::numbers::pi);
+               "start configuration first (degrees: ", dx * 1e3, dq * 180.0 / std::numbers::pi);
+  print_degrees(stderr, start.phi);
+  std::fprintf(stderr, "; measured: ");
+  print_degrees(stderr, m.position);
   std::fprintf(stderr, ")\n");
   return 1;
 }
@@ -425,7 +431,7 @@ int run_main(int argc, char** argv) {
   StartConfiguration start;
   if (const int status = start_configuration_of("run", *trajectory, start); status >= 0) return status;
   if (opt.print_start) {
-    for (int i = 0; i < kLwa4dDofs; ++i) std::printf("%s%.3f", i > 0 ? "," : "", start.phi(i) * 180.0 / std::numbers::pi);
+    print_degrees(stdout, start.phi);
     std::printf("\n");
     return 0;
   }

@@ -8,9 +8,11 @@
 #include <unistd.h>
 
 #include <cinttypes>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include "support/run_command.hpp"
 
@@ -95,13 +97,43 @@ TEST(RunSmoke, SigtermEntersTheSafeStopAndExitsCleanly) {
 
 TEST(RunSmoke, UsageErrorsExitTwoWithOneLine) {
   for (const char* args : {" run --task screw", " run --task screw --drives warp", " run --drives sim",
-                           " run --task screw --drives sim --duration -1"}) {
+                           " run --task screw --drives sim --duration -1", " run --task screw --drives canopen",
+                           " run --task screw --drives sim --iface vcan0",
+                           " run --task screw --drives canopen --iface vcan0 --mode cst",
+                           " run --task screw --drives canopen --iface vcan0 --exchange-ms 0",
+                           " run --task screw --drives canopen --iface vcan0 --stale-exchanges 0",
+                           " run --task screw --drives canopen --iface vcan0 --first-node 122"}) {
     const auto r = run_command(spb_program() + args);
     EXPECT_EQ(r.exit_status, 2) << args;
     EXPECT_EQ(line_count(r.err), 1U) << args << ": " << r.err;
   }
   const auto unknown = run_command(spb_program() + " run --task screw --drives warp");
-  EXPECT_NE(unknown.err.find("unknown drives 'warp' (available: sim"), std::string::npos) << unknown.err;
+  EXPECT_NE(unknown.err.find("unknown drives 'warp' (available: sim, canopen)"), std::string::npos) << unknown.err;
+}
+
+TEST(RunCanopenOptions, ABusLoadOverTheLimitIsRefusedBeforeTouchingTheBus) {
+  // SYNC + 7 RPDOs + 14 TPDOs every millisecond do not fit 1 Mbit/s.
+  const auto r = run_command(spb_program() + " run --task screw --drives canopen --iface nosuchcan0 --exchange-ms 1");
+  EXPECT_EQ(r.exit_status, 2) << r.err;
+  EXPECT_NE(r.err.find("--exchange-ms 1: the CAN bus would be"), std::string::npos) << r.err;
+  EXPECT_EQ(line_count(r.err), 1U) << r.err;
+}
+
+TEST(RunCanopenOptions, AMissingInterfaceIsARuntimeErrorNamingIt) {
+  const auto r = run_command(spb_program() + " run --task screw --drives canopen --iface nosuchcan0");
+  EXPECT_EQ(r.exit_status, 1) << r.err;
+  EXPECT_NE(r.err.find("spb run: --iface nosuchcan0: "), std::string::npos) << r.err;
+  EXPECT_EQ(r.out.find("ended:"), std::string::npos) << "the loop never started";
+}
+
+TEST(RunCanopenOptions, PrintStartGivesSevenJointAnglesInDegreesOnOneLine) {
+  const auto r = run_command(spb_program() + " run --task screw --print-start");
+  ASSERT_EQ(r.exit_status, 0) << r.err;
+  ASSERT_FALSE(spb::test::lines(r.out).empty());
+  const std::vector<double> deg = spb::test::numbers(spb::test::lines(r.out)[0]);
+  ASSERT_EQ(deg.size(), 7U) << r.out;
+  for (double d : deg) EXPECT_LT(std::abs(d), 170.0) << r.out;
+  EXPECT_EQ(line_count(r.out), 1U);
 }
 
 }  // namespace
