@@ -4,7 +4,7 @@
 // an independent script (tests/hil/check_canopen_candump.py) for the NMT/SDO start-up
 // sequence, the SYNC period and the PDO contents. Fault runs, each ending in the group's
 // Fault state (every joint sent to Quick Stop) and, where recovery is defined, re-enabled
-// through a full re-initialisation: EMCY, node reset mid-run, silent drive, wrong TPDO length,
+// through a full re-initialisation: EMCY, fault bit, node reset, silent drive, wrong TPDO length,
 // missed TPDOs, bus-off, loss of the master's heartbeat (the drives stop on their own), and
 // an SDO timeout or abort at start-up (no recovery: the node stays unusable).
 // Timeouts are generous (hil_config): the VM is QEMU without KVM, with millisecond stalls.
@@ -211,6 +211,13 @@ TEST_F(CanopenHil, NodeResetMidRunFaultsAndRecovers) {
   Master m;
   ASSERT_NO_FATAL_FAILURE(enable_and_move(m));
   expect_fault_then_recover(m, 5, co::JointFault::UnexpectedBoot, co::emcy_code::kGeneric, 3s);
+}
+
+TEST_F(CanopenHil, AFaultBitWithoutEmcyFaultsAndRecoversThroughTheFaultReset) {
+  Arm arm({"--fault-bit", "6@3.0"});  // the statusword reports Fault, no EMCY is sent
+  Master m;
+  ASSERT_NO_FATAL_FAILURE(enable_and_move(m));
+  expect_fault_then_recover(m, 6, co::JointFault::FaultBit, co::emcy_code::kGeneric, 3s);
 }
 
 TEST_F(CanopenHil, WrongPdoLengthFaultsAndRecovers) {
