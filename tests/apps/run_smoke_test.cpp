@@ -38,7 +38,10 @@ TEST(RunSmoke, TwoSecondsAtOneKilohertzCompleteWithFullTelemetry) {
   const std::string log = dir + "/run.csv";
   const auto r = run_command(spb_program() + " run --task screw --drives sim --duration 2 --log " + log);
   ASSERT_EQ(r.exit_status, 0) << r.out << r.err;
-  EXPECT_NE(r.out.find("ended: completed at cycle 2000"), std::string::npos) << r.out;
+  // Completed at cycle 2000, or at the first release after it when an overrun skipped that one.
+  const std::uint64_t end_cycle = number_after(r.out, "ended: completed at cycle ");
+  EXPECT_GE(end_cycle, 2000U) << r.out;
+  EXPECT_LT(end_cycle, 2100U) << r.out;
   EXPECT_NE(r.out.find("drives disabled"), std::string::npos) << r.out;
   const std::uint64_t cycles = number_after(r.out, "cycles: ");
   const std::uint64_t skipped = number_after(r.out, " run, ");
