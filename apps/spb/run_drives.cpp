@@ -13,6 +13,24 @@ namespace {
 
 constexpr hal::Nanoseconds kTick = 1ms;  // update() rate outside the loop, as inside it
 
+// Calls step(now) once per millisecond on `clock` for at most `span`, until it returns true.
+// True when step ended it.
+template <class Step>
+bool every_tick(hal::Clock& clock, hal::Nanoseconds span, Step step) {
+  const hal::Nanoseconds t0 = clock.now();
+  hal::Nanoseconds next = t0;
+  while (clock.now() - t0 < span) {
+    if (step(clock.now())) return true;
+    next += kTick;
+    clock.sleep_until(next);
+  }
+  return false;
+}
+
+hal::Nanoseconds seconds(double s) {
+  return std::chrono::duration_cast<hal::Nanoseconds>(std::chrono::duration<double>(s));
+}
+
 // Joint i, its node id, phase and fault, for error lines.
 std::string describe_joint(const co::CanopenDrives<kLwa4dDofs>& drives, int i) {
   const co::CanopenJoint& j = drives.joint(i);
@@ -81,9 +99,9 @@ int RunDrives::open(const RunDriveOptions& options, const Lwa4dVector& start_phi
 
 int RunDrives::open_canopen(const RunDriveOptions& options, hal::Clock& clock) {
   const co::CanopenConfig<kLwa4dDofs> config = run_canopen_config(options);
+  const Result<co::BusLoad> load = co::compute_bus_load(co::bus_traffic(config));
   if (const Status s = co::validate(config); !s.ok()) {
     if (s.error() == Error::CapacityExceeded) {
-      const Result<co::BusLoad> load = co::compute_bus_load(co::bus_traffic(config));
       std::fprintf(stderr,
                    "spb run: --exchange-ms %d: the CAN bus would be %.0f %% loaded in the worst case at %u bit/s "
                    "(limit %.0f %%); use a longer exchange period\n",
@@ -107,24 +125,23 @@ int RunDrives::open_canopen(const RunDriveOptions& options, hal::Clock& clock) {
   stale_cycles_ = static_cast<std::uint32_t>(options.exchange_ms) * (config.joint.stale_limit + 1U);
 
   const hal::Nanoseconds t0 = clock.now();
-  const auto budget = std::chrono::duration_cast<hal::Nanoseconds>(std::chrono::duration<double>(options.enable_timeout));
   (void)drives_->enable();
-  hal::Nanoseconds next = t0;
-  bool enabled = false;
-  while (clock.now() - t0 < budget) {
-    const Status s = drives_->update(clock.now());
-    if (!s.ok() && s.error() == Error::BusOff) {
-      std::fprintf(stderr, "spb run: CANopen start-up on %s: the bus went bus-off\n", options.iface.c_str());
-      return 1;
-    }
-    const hal::DriveState state = drives_->status().state;
-    if (state == hal::DriveState::Fault) break;
-    // Enabled, and one exchange has brought a measurement from every joint.
-    enabled = state == hal::DriveState::Enabled && drives_->read().valid;
-    if (enabled) break;
-    next += kTick;
-    clock.sleep_until(next);
+  bool bus_off = false;
+  every_tick(clock, seconds(options.enable_timeout), [&](hal::Nanoseconds now) {
+    const Status s = drives_->update(now);
+    bus_off = !s.ok() && s.error() == Error::BusOff;
+    return bus_off || drives_->status().state != hal::DriveState::Enabling;
+  });
+  if (bus_off) {
+    std::fprintf(stderr, "spb run: CANopen start-up on %s: the bus went bus-off\n", options.iface.c_str());
+    return 1;
   }
+  // Enabled, and one exchange has brought a measurement from every joint.
+  const bool enabled = drives_->status().state == hal::DriveState::Enabled &&
+                       every_tick(clock, config.exchange_period * 3 + 100ms, [&](hal::Nanoseconds now) {
+                         (void)drives_->update(now);
+                         return drives_->read().valid;
+                       });
   if (!enabled) {
     std::fprintf(stderr, "spb run: CANopen start-up on %s %s: ", options.iface.c_str(),
                  drives_->status().state == hal::DriveState::Fault ? "failed" : "timed out");
@@ -134,7 +151,6 @@ int RunDrives::open_canopen(const RunDriveOptions& options, hal::Clock& clock) {
     drain(clock, 0.05);
     return 1;
   }
-  const Result<co::BusLoad> load = co::compute_bus_load(co::bus_traffic(config));
   char text[200];
   std::snprintf(text, sizeof text,
                 "CANopen CiA 402 in %s mode, nodes %d-%d on %s, exchange every %d ms (bus load %.0f %% worst "
@@ -153,16 +169,12 @@ std::string RunDrives::fault_description() const {
   return describe_joint(*canopen_, first_problem_joint(*canopen_));
 }
 
-void RunDrives::drain(hal::Clock& clock, double seconds) {
+void RunDrives::drain(hal::Clock& clock, double span) {
   if (!canopen_) return;
-  const hal::Nanoseconds t0 = clock.now();
-  const auto span = std::chrono::duration_cast<hal::Nanoseconds>(std::chrono::duration<double>(seconds));
-  hal::Nanoseconds next = t0;
-  while (clock.now() - t0 < span) {
-    (void)canopen_->update(clock.now());
-    next += kTick;
-    clock.sleep_until(next);
-  }
+  every_tick(clock, app::seconds(span), [&](hal::Nanoseconds now) {
+    (void)canopen_->update(now);
+    return false;
+  });
 }
 
 }  // namespace spb::app

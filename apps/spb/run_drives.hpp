@@ -65,7 +65,7 @@ class RunDrives {
   [[nodiscard]] std::string fault_description() const;
   /// After the loop: keeps the exchange running for `seconds` so the last command (the
   /// safe stop's disable) reaches the drives. Nothing to do for the kinematic arm.
-  void drain(hal::Clock& clock, double seconds);
+  void drain(hal::Clock& clock, double span);
 
  private:
   int open_canopen(const RunDriveOptions& options, hal::Clock& clock);

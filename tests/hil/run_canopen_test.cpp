@@ -16,8 +16,6 @@
 #include <thread>
 #include <vector>
 
-#include <sys/wait.h>
-
 #include "hil_support.hpp"
 #include "run_command.hpp"
 
@@ -26,6 +24,7 @@ namespace {
 using namespace std::chrono_literals;
 using spb::test::lines;
 using spb::test::numbers;
+using spb::test::run_command;
 using spb::test::spawn_process;
 using spb::test::stop_process;
 
@@ -43,24 +42,6 @@ constexpr double kMaxPositionError = 5e-3;     // m
 constexpr double kMaxOrientationError = 0.06;  // rad
 
 std::string spb() { return std::string(SPB_BINARY_DIR) + "/apps/spb"; }
-
-struct Ran {
-  int exit_status = -1;
-  std::string out;
-  std::string err;
-};
-
-// Runs a shell command with its output in the VM's writable folder (the build tree, where
-// run_command() keeps its files, is read-only in the VM).
-Ran run(const std::string& command) {
-  const std::string base = spb::test::vm_out_dir() + "/run_canopen_cmd";
-  const int status = std::system((command + " > " + base + ".out 2> " + base + ".err").c_str());
-  Ran r;
-  r.exit_status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = spb::test::read_file(base + ".out");
-  r.err = spb::test::read_file(base + ".err");
-  return r;
-}
 
 // Telemetry columns (see the header written by spb run --log).
 constexpr std::size_t kState = 4;
@@ -95,7 +76,7 @@ class RunCanopenHil : public ::testing::Test {
  protected:
   void SetUp() override {
     if (!spb::test::has_interface(kIface)) GTEST_SKIP() << kIface << " absent (run through scripts/vm/hil-run)";
-    const auto start = run(spb() + " run --task screw --print-start");
+    const auto start = run_command(spb() + " run --task screw --print-start");
     ASSERT_EQ(start.exit_status, 0) << start.err;
     initial_deg = lines(start.out).at(0);
   }
@@ -116,7 +97,7 @@ TEST_F(RunCanopenHil, ScrewTaskCompletesWithinBoundsAndTheBusLogPassesTheIndepen
   const std::string telemetry = dir + "/run_canopen.csv";
   spb::test::CandumpRecorder dump(kIface, dump_log);
   const pid_t arm = start_arm({});
-  const Ran ran = run(spb() + " run --task screw --drives canopen --iface " + kIface + kRunOptions + " --log " + telemetry);
+  const auto ran = run_command(spb() + " run --task screw --drives canopen --iface " + kIface + kRunOptions + " --log " + telemetry);
   stop_process(arm);
   ASSERT_TRUE(dump.stop()) << "no candump log";
   std::printf("%s%s", ran.out.c_str(), ran.err.c_str());
@@ -140,7 +121,7 @@ TEST_F(RunCanopenHil, AnEmcyMidTaskEndsInTheSafeStopWithTheDrivesDisabled) {
   const std::string telemetry = spb::test::vm_out_dir() + "/run_canopen_emcy.csv";
   // Five seconds after the drives are enabled, in the middle of the task, while the arm moves.
   const pid_t arm = start_arm({"--fault-clock", "enabled", "--emcy", "3@5.0:7310"});
-  const Ran ran = run(spb() + " run --task screw --drives canopen --iface " + kIface + kRunOptions + " --log " + telemetry);
+  const auto ran = run_command(spb() + " run --task screw --drives canopen --iface " + kIface + kRunOptions + " --log " + telemetry);
   stop_process(arm);
   std::printf("%s%s", ran.out.c_str(), ran.err.c_str());
   EXPECT_EQ(ran.exit_status, 1) << ran.out << ran.err;

@@ -24,8 +24,10 @@ void write_file(const std::string& path, const std::string& text) {
 }
 
 std::string scratch_dir(const std::string& name) {
-  const std::filesystem::path dir = std::filesystem::path(SPB_BINARY_DIR) / "test-scratch" /
-                                    (name + "-" + std::to_string(::getpid()));
+  // In the test VM the build tree is read-only; SPB_VM_OUT is its writable folder.
+  const char* vm_out = std::getenv("SPB_VM_OUT");
+  const std::filesystem::path root = vm_out != nullptr ? std::filesystem::path(vm_out) : std::filesystem::path(SPB_BINARY_DIR);
+  const std::filesystem::path dir = root / "test-scratch" / (name + "-" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir.string();
