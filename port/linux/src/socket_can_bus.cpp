@@ -53,6 +53,36 @@ hal::Nanoseconds read_clock(clockid_t id) noexcept {
   return hal::Nanoseconds{static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec};
 }
 
+/// The monotonic and the realtime clock read as one pair. A preemption between two plain reads
+/// (a vCPU stall of milliseconds under emulation) would shift every converted receive time
+/// by its length, so the monotonic read is bracketed by two realtime reads and paired with
+/// their midpoint: the error is at most half the bracket. The tightest of a few tries is kept.
+struct ClockPair {
+  hal::Nanoseconds mono;
+  hal::Nanoseconds real;
+};
+
+ClockPair read_clock_pair() noexcept {
+  constexpr int kTries = 3;
+  constexpr hal::Nanoseconds kTightEnough{20'000};
+  ClockPair best{};
+  hal::Nanoseconds best_bracket{-1};
+  for (int i = 0; i < kTries; ++i) {
+    const hal::Nanoseconds before = read_clock(CLOCK_REALTIME);
+    const hal::Nanoseconds mono = read_clock(CLOCK_MONOTONIC);
+    const hal::Nanoseconds after = read_clock(CLOCK_REALTIME);
+    const hal::Nanoseconds bracket = after - before;  // negative only if the clock was stepped
+    if (best_bracket.count() < 0 || (bracket.count() >= 0 && bracket < best_bracket)) {
+      best = {mono, before + bracket / 2};
+      best_bracket = bracket;
+    }
+    if (best_bracket.count() >= 0 && best_bracket <= kTightEnough) {
+      break;
+    }
+  }
+  return best;
+}
+
 bool set_int_option(int fd, int level, int name, int value) noexcept {
   return setsockopt(fd, level, name, &value, sizeof value) == 0;
 }
@@ -320,9 +350,8 @@ Result<bool> SocketCanBus::do_receive(hal::CanFrame& frame) noexcept {
       }
       return e == ENETDOWN ? Error::DeviceDown : Error::IoError;
     }
-    const hal::Nanoseconds mono_now = read_clock(CLOCK_MONOTONIC);
-    const hal::Nanoseconds real_now = read_clock(CLOCK_REALTIME);
-    hal::Nanoseconds real_stamp = real_now;
+    const ClockPair now = read_clock_pair();
+    hal::Nanoseconds real_stamp = now.real;
     for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
       if (c->cmsg_level != SOL_SOCKET) {
         continue;
@@ -353,7 +382,7 @@ Result<bool> SocketCanBus::do_receive(hal::CanFrame& frame) noexcept {
       }
       continue;
     }
-    received.timestamp = monotonic_receive_time(mono_now, real_now, real_stamp, last_rx_);
+    received.timestamp = monotonic_receive_time(now.mono, now.real, real_stamp, last_rx_);
     last_rx_ = received.timestamp;
     if ((static_cast<unsigned>(msg.msg_flags) & MSG_CONFIRM) != 0) {
       ++counters_.tx_confirmed;
