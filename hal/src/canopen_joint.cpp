@@ -16,10 +16,6 @@ constexpr std::uint8_t kTpdo1Length = 3;  // 0x6041 (2) + 0x6061 (1)
 constexpr std::uint8_t kTpdo3Length = 8;  // 0x6064 (4) + 0x606C (4)
 constexpr std::uint8_t kModeRetries = 10;
 
-constexpr std::uint32_t mapping(std::uint16_t index, std::uint8_t sub, std::uint8_t bits) noexcept {
-  return (static_cast<std::uint32_t>(index) << 16) | (static_cast<std::uint32_t>(sub) << 8) | bits;
-}
-
 struct Mapping {
   std::uint16_t communication;
   std::uint16_t mapping_index;
@@ -108,12 +104,15 @@ std::size_t build_config_sequence(const JointConfig& c, std::array<SdoStep, kMax
   w.write(object::kConsumerHeartbeat, 1, 4, consumer);
   w.write(object::kSyncTimeoutFactor, 0, 1, c.sync_timeout_factor);
   w.pdo({object::kRpdo1Communication, object::kRpdo1Mapping, kRpdo1Base + id, 3,
-         {mapping(object::kControlword, 0, 16), mapping(object::kVlTargetVelocity, 0, 16),
-          mapping(object::kIpDataRecord, 1, 32)}});
+         {pdo_mapping_entry(object::kControlword, 0, 16),
+          pdo_mapping_entry(object::kVlTargetVelocity, 0, 16),
+          pdo_mapping_entry(object::kIpDataRecord, 1, 32)}});
   w.pdo({object::kTpdo1Communication, object::kTpdo1Mapping, kTpdo1Base + id, 2,
-         {mapping(object::kStatusword, 0, 16), mapping(object::kModesOfOperationDisplay, 0, 8), 0}});
+         {pdo_mapping_entry(object::kStatusword, 0, 16),
+          pdo_mapping_entry(object::kModesOfOperationDisplay, 0, 8), 0}});
   w.pdo({object::kTpdo3Communication, object::kTpdo3Mapping, kTpdo3Base + id, 2,
-         {mapping(object::kPositionActual, 0, 32), mapping(object::kVelocityActual, 0, 32), 0}});
+         {pdo_mapping_entry(object::kPositionActual, 0, 32),
+          pdo_mapping_entry(object::kVelocityActual, 0, 32), 0}});
   const auto mode = static_cast<std::uint8_t>(c.mode);
   w.write(object::kModesOfOperation, 0, 1, mode);
   w.expect(object::kModesOfOperationDisplay, 0, mode, 0xFF);

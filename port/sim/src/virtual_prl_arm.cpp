@@ -21,18 +21,20 @@ namespace {
 constexpr char kDeviceName[] = "Schunk PRL+ virtual drive";
 constexpr std::size_t kDeviceNameLength = sizeof(kDeviceName) - 1;
 
-constexpr std::uint32_t entry(std::uint16_t index, std::uint8_t sub, std::uint8_t bits) noexcept {
-  return (static_cast<std::uint32_t>(index) << 16) | (static_cast<std::uint32_t>(sub) << 8) | bits;
-}
+using co::pdo_mapping_entry;
 
 bool rpdo_mappable(std::uint32_t e) noexcept {
-  return e == entry(co::object::kControlword, 0, 16) || e == entry(co::object::kVlTargetVelocity, 0, 16) ||
-         e == entry(co::object::kIpDataRecord, 1, 32) || e == entry(co::object::kModesOfOperation, 0, 8);
+  return e == pdo_mapping_entry(co::object::kControlword, 0, 16) ||
+         e == pdo_mapping_entry(co::object::kVlTargetVelocity, 0, 16) ||
+         e == pdo_mapping_entry(co::object::kIpDataRecord, 1, 32) ||
+         e == pdo_mapping_entry(co::object::kModesOfOperation, 0, 8);
 }
 
 bool tpdo_mappable(std::uint32_t e) noexcept {
-  return e == entry(co::object::kStatusword, 0, 16) || e == entry(co::object::kModesOfOperationDisplay, 0, 8) ||
-         e == entry(co::object::kPositionActual, 0, 32) || e == entry(co::object::kVelocityActual, 0, 32);
+  return e == pdo_mapping_entry(co::object::kStatusword, 0, 16) ||
+         e == pdo_mapping_entry(co::object::kModesOfOperationDisplay, 0, 8) ||
+         e == pdo_mapping_entry(co::object::kPositionActual, 0, 32) ||
+         e == pdo_mapping_entry(co::object::kVelocityActual, 0, 32);
 }
 
 CanFrame response(std::uint8_t id, std::uint8_t cs, std::uint16_t index, std::uint8_t sub) noexcept {
@@ -68,12 +70,15 @@ void VirtualPrlNode::reset_communication() noexcept {
   consumer_ = {};
   sync_timeout_factor_ = 0;
   rpdo1_ = Pdo{co::kRpdo1Base + id_, 1, 3,
-               {entry(co::object::kControlword, 0, 16), entry(co::object::kVlTargetVelocity, 0, 16),
-                entry(co::object::kIpDataRecord, 1, 32)}};
+               {pdo_mapping_entry(co::object::kControlword, 0, 16),
+                pdo_mapping_entry(co::object::kVlTargetVelocity, 0, 16),
+                pdo_mapping_entry(co::object::kIpDataRecord, 1, 32)}};
   tpdo1_ = Pdo{co::kTpdo1Base + id_, 1, 2,
-               {entry(co::object::kStatusword, 0, 16), entry(co::object::kModesOfOperationDisplay, 0, 8)}};
+               {pdo_mapping_entry(co::object::kStatusword, 0, 16),
+                pdo_mapping_entry(co::object::kModesOfOperationDisplay, 0, 8)}};
   tpdo3_ = Pdo{co::kTpdo3Base + id_, 1, 2,
-               {entry(co::object::kPositionActual, 0, 32), entry(co::object::kVelocityActual, 0, 32)}};
+               {pdo_mapping_entry(co::object::kPositionActual, 0, 32),
+                pdo_mapping_entry(co::object::kVelocityActual, 0, 32)}};
   master_seen_ = false;
   master_lost_ = false;
   sync_seen_ = false;

@@ -26,6 +26,13 @@ inline constexpr std::uint32_t kHeartbeatBase = 0x700;
 /// Bit 31 of a PDO COB-ID entry: PDO not valid (disabled).
 inline constexpr std::uint32_t kPdoInvalid = 0x8000'0000U;
 
+/// A PDO mapping entry (CiA 301 0x1600.. / 0x1A00.. sub 1..): object index, sub-index and
+/// length in bits packed as index << 16 | sub << 8 | bits.
+constexpr std::uint32_t pdo_mapping_entry(std::uint16_t index, std::uint8_t sub,
+                                          std::uint8_t bits) noexcept {
+  return (static_cast<std::uint32_t>(index) << 16) | (static_cast<std::uint32_t>(sub) << 8) | bits;
+}
+
 /// Object dictionary indices used by the master and the virtual arm.
 namespace object {
 inline constexpr std::uint16_t kDeviceType = 0x1000;
