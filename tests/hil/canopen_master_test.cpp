@@ -237,7 +237,10 @@ TEST_F(CanopenHil, MissedPdosFaultAfterTheStaleLimitAndRecover) {
     stale += m.drives.read().valid ? 0 : 1;
     return m.drives.status().state == DriveState::Fault;
   });
-  EXPECT_GE(stale, 25 * 4) << "the measurement is marked stale before the fault";
+  // Stale from the first exchange that misses a TPDO, faulted at the 25th: 24 exchange
+  // periods of 4 ms at 1 kHz (97 cycles measured on an idle host), less up to one period
+  // when a late SYNC keeps its grid (the next comes early).
+  EXPECT_GE(stale, (25 - 2) * 4) << "the measurement is marked stale before the fault";
   expect_fault_then_recover(m, 1, co::JointFault::PdoTimeout, co::emcy_code::kRpdoTimeout, 1s);
 }
 
