@@ -163,6 +163,14 @@ int RunDrives::open_canopen(const RunDriveOptions& options, hal::Clock& clock) {
   return -1;
 }
 
+RunDrives::~RunDrives() {
+  if (!canopen_ || !canopen_->configuration_status().ok()) return;
+  if (const Status s = canopen_->release(); !s.ok()) {
+    std::fprintf(stderr, "spb run: warning: NMT reset communication to joint %d failed (%s): its drive will "
+                 "register the master's silence as a heartbeat loss\n", s.index() + 1, to_string(s.error()));
+  }
+}
+
 std::string RunDrives::fault_description() const {
   if (drives_ == nullptr || drives_->status().state != hal::DriveState::Fault) return "";
   if (!canopen_) return "drive fault";

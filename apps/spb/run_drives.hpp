@@ -47,6 +47,13 @@ class RunDrives {
  public:
   using Drives = hal::JointDrives<kLwa4dDofs, double>;
 
+  RunDrives() = default;
+  RunDrives(const RunDrives&) = delete;
+  RunDrives& operator=(const RunDrives&) = delete;
+  /// CANopen: hands the drives back (CanopenDrives::release()), in whatever state the run
+  /// left them, so they do not fault on the master's silence once spb run has exited.
+  ~RunDrives();
+
   /// Builds the back-end and enables it: the kinematic arm starts at `start_phi`; CANopen
   /// opens the interface, validates the configuration (bus load included), runs the NMT/SDO
   /// start-up and waits for every joint to be Operation Enabled, calling update() once per

@@ -167,6 +167,17 @@ Status CanopenJoint::initialise(Nanoseconds now) noexcept {
   return send(nmt_frame(NmtCommand::ResetCommunication, config_.node_id));
 }
 
+Status CanopenJoint::release() noexcept {
+  if (bus_ == nullptr) return Error::InvalidArgument;
+  sdo_.cancel();
+  heartbeat_.disarm();
+  nmt_started_ = false;
+  awaiting_tpdo_ = false;
+  fresh_ = false;
+  if (phase_ != JointPhase::Fault) phase_ = JointPhase::Idle;
+  return bus_->send(nmt_frame(NmtCommand::ResetCommunication, config_.node_id));
+}
+
 void CanopenJoint::enable() noexcept {
   if (phase_ == JointPhase::Disabled) {
     vl_target_ = 0;

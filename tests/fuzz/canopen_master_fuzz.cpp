@@ -7,7 +7,8 @@
 //   op % 8 == 0, 1: deliver the frame as is; 2: a boot-up of node 3 + (id low % 7);
 //   3: an answer to the master's last SDO request (acknowledge, or expedited upload of the
 //   payload), so that fuzzing reaches the cyclic states; 4: advance time by (id low) ms;
-//   5: enable(); 6: disable(); 7: command a velocity made from the payload.
+//   5: enable(); 6: disable(), or release() when bit 6 of len is set; 7: command a velocity
+//   made from the payload.
 
 #include <cmath>
 #include <cstddef>
@@ -97,7 +98,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     switch (r[0] % 8) {
       case 4: now += Nanoseconds{static_cast<long>(r[1]) * 1'000'000}; break;
       case 5: (void)drives->enable(); break;
-      case 6: drives->disable(); break;
+      case 6:
+        if ((r[3] & 0x40U) != 0) {
+          (void)drives->release();
+        } else {
+          drives->disable();
+        }
+        break;
       case 7: {
         Eigen::Matrix<double, kDofs, 1> v;
         for (int i = 0; i < kDofs; ++i) v(i) = (static_cast<double>(r[4 + i % 8]) - 128.0) / 64.0;

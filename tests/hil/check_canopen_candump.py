@@ -5,7 +5,10 @@ Checks, per node: NMT reset communication, boot-up, SDO requests each answered b
 next and never aborted, the CiA 301 PDO mapping order (disable, count 0, entries, count,
 enable) with the expected entries, NMT start after the last SDO; then the SYNC period, and
 the PDO lengths and contents (controlwords, statuswords, mode display). Exit 0 when all
-hold, 1 with one line per failure otherwise. Written from the CiA 301/402 texts, not from
+hold, 1 with one line per failure otherwise. With --released, also the end of the session:
+after the last SYNC every node is sent NMT reset communication and boots up, the master
+sends that node nothing more, and no node reports an EMCY error (a heartbeat loss) in the
+rest of the log. Written from the CiA 301/402 texts, not from
 spb's code.
 """
 import argparse
@@ -82,6 +85,28 @@ def check_node(frames, node, failures):
     return start
 
 
+def check_release(frames, nodes, failures):
+    last_sync = max((i for i, (_, c, d) in enumerate(frames) if c == 0x080 and len(d) == 0), default=None)
+    if last_sync is None:
+        return
+    tail = frames[last_sync + 1:]
+    for n in nodes:
+        reset = next((k for k, (_, c, d) in enumerate(tail) if c == 0 and d == bytes([0x82, n])), None)
+        if reset is None:
+            failures.append(f"node {n}: no NMT reset communication after the last SYNC")
+            continue
+        after = tail[reset + 1:]
+        if not any(c == 0x700 + n and d == b"\x00" for _, c, d in after):
+            failures.append(f"node {n}: no boot-up after the NMT reset communication that ended the run")
+        if any(c in (0x200 + n, 0x600 + n) or (c == 0 and len(d) == 2 and d[1] in (0, n)) for _, c, d in after):
+            failures.append(f"node {n}: the master sent it more after the release")
+    for t, c, d in tail:
+        if 0x080 < c <= 0x0FF and (c & 0x7F) in nodes and len(d) == 8 and le(d[0:2]) != 0:
+            failures.append(f"node {c & 0x7F}: EMCY {le(d[0:2]):04x} after the run ended")
+    span = (tail[-1][0] - frames[last_sync][0]) * 1e3 if tail else 0.0
+    print(f"release: {len(tail)} frames in the {span:.0f} ms after the last SYNC")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("log")
@@ -92,6 +117,8 @@ def main():
     ap.add_argument("--min-within-1ms", type=float, default=None,
                     help="fraction of SYNC periods that must be within 1 ms of nominal "
                          "(a jitter bound for real-time hosts; not checked by default)")
+    ap.add_argument("--released", action="store_true",
+                    help="check that the run ended by handing the drives back (see above)")
     args = ap.parse_args()
     lo, hi = (int(x) for x in args.nodes.split("-"))
     nodes = range(lo, hi + 1)
@@ -119,6 +146,8 @@ def main():
             failures.append(f"SYNC gap of {max(gaps):.3f} ms (limit {args.max_sync_gap_ms} ms)")
         if args.min_within_1ms is not None and within < args.min_within_1ms:
             failures.append(f"only {within * 100:.1f} % of SYNC periods within 1 ms")
+    if args.released:
+        check_release(frames, nodes, failures)
     enabled = {n: False for n in nodes}
     for t, cob, d in frames:
         n = cob & 0x7F

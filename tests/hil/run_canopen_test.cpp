@@ -2,7 +2,8 @@
 // (seven PRL+-like CiA 402 nodes) and `spb run --task screw --drives canopen` as separate
 // processes, `candump -L` recording the bus. The run must complete the screwing task within
 // the tracking bounds below, and the candump log must pass the independent checker
-// (tests/hil/check_canopen_candump.py): NMT/SDO start-up, SYNC period, PDO contents.
+// (tests/hil/check_canopen_candump.py): NMT/SDO start-up, SYNC period, PDO contents, and the
+// end of the session (every drive handed back with NMT reset communication, no heartbeat loss).
 // A second run injects an EMCY mid-task: spb run must stop at once (the group has put every
 // joint into Quick Stop), name the joint and the code, and exit 1.
 
@@ -98,6 +99,9 @@ TEST_F(RunCanopenHil, ScrewTaskCompletesWithinBoundsAndTheBusLogPassesTheIndepen
   spb::test::CandumpRecorder dump(kIface, dump_log);
   const pid_t arm = start_arm({});
   const auto ran = run_command(spb() + " run --task screw --drives canopen --iface " + kIface + kRunOptions + " --log " + telemetry);
+  // The bus is recorded for over three times the drives' master heartbeat timeout (300 ms)
+  // after the run: handed back, they must not report its loss.
+  std::this_thread::sleep_for(1s);
   stop_process(arm);
   ASSERT_TRUE(dump.stop()) << "no candump log";
   std::printf("%s%s", ran.out.c_str(), ran.err.c_str());
@@ -113,7 +117,7 @@ TEST_F(RunCanopenHil, ScrewTaskCompletesWithinBoundsAndTheBusLogPassesTheIndepen
   EXPECT_LT(t.max_orientation_error, kMaxOrientationError);
 
   const std::string check = "python3 " + std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py " +
-                            dump_log + " --nodes 3-9 --sync-period-ms 4";
+                            dump_log + " --nodes 3-9 --sync-period-ms 4 --released";
   EXPECT_EQ(std::system(check.c_str()), 0) << check;
 }
 

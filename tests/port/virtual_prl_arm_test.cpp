@@ -8,6 +8,7 @@
 #include <limits>
 #include <memory>
 #include <random>
+#include <vector>
 
 #include "spb/hal/canopen/canopen_drives.hpp"
 #include "spb/hal/canopen/emcy.hpp"
@@ -360,6 +361,66 @@ TEST(VirtualPrlArmFaults, MasterHeartbeatLossStopsTheDrives) {
   expect_safe_within_budget(rig, 0, JointFault::Emcy, kSafeStateCycles, true);
   EXPECT_EQ(rig.drives->status().fault_code, co::emcy_code::kHeartbeat);
   expect_recovery(rig);
+}
+
+// The orderly end of a session, against the master dying above.
+TEST(VirtualPrlArm, ReleaseHandsTheDrivesBackWithoutAHeartbeatLoss) {
+  Rig rig;
+  moving(rig);
+  rig.drives->disable();
+  rig.step(20ms);
+  rig.net->clear_log();
+  ASSERT_TRUE(rig.drives->release().ok());
+  rig.step(200ms);  // updates go on; the master must send nothing more
+  std::vector<std::uint8_t> reset_nodes;
+  for (std::size_t i = 0; i < rig.net->log_size(); ++i) {
+    if (rig.net->logged_sender(i) != 0) continue;
+    const auto nmt = co::parse_nmt(rig.net->logged(i));
+    ASSERT_TRUE(nmt.has_value()) << "master frame 0x" << std::hex << rig.net->logged(i).id << " after release";
+    EXPECT_EQ(nmt->command, co::NmtCommand::ResetCommunication);
+    reset_nodes.push_back(nmt->node);
+  }
+  EXPECT_EQ(reset_nodes, (std::vector<std::uint8_t>{3, 4, 5, 6, 7, 8, 9}));
+  // The master is gone (no updates at all) for longer than the drives' consumer time.
+  Nanoseconds t = rig.now;
+  for (int ms = 0; ms < 200; ++ms) rig.arm->update(t += 1ms);
+  for (int i = 0; i < kDofs; ++i) {
+    EXPECT_FALSE(rig.arm->node(i).master_heartbeat_lost()) << i;
+    EXPECT_EQ(rig.arm->node(i).consumer_heartbeat(), 0U) << i;
+    EXPECT_EQ(rig.arm->node(i).nmt_state(), co::NmtState::PreOperational) << i;
+    EXPECT_EQ(rig.arm->node(i).drive_state(), co::Cia402State::ReadyToSwitchOn) << i;
+    EXPECT_EQ(rig.arm->node(i).velocity_mdeg_s(), 0.0) << i;
+    EXPECT_EQ(rig.drives->joint(i).phase(), JointPhase::Idle) << i;
+  }
+  rig.now = t;
+  EXPECT_EQ(rig.drives->status().state, DriveState::Disabled);
+  EXPECT_EQ(rig.drives->command_velocity(moving_command()).error(), spb::Error::InvalidArgument);
+  // enable() starts again from scratch: the drives are configured anew.
+  rig.net->clear_log();
+  ASSERT_TRUE(rig.enable_and_wait());
+  bool configured = false;
+  for (std::size_t i = 0; i < rig.net->log_size(); ++i) {
+    configured = configured || (rig.net->logged(i).id & 0x780U) == co::kSdoRxBase;
+  }
+  EXPECT_TRUE(configured) << "no SDO configuration after release";
+  ASSERT_TRUE(rig.drives->command_velocity(moving_command()).ok());
+  rig.step(40ms);
+  EXPECT_NE(rig.arm->node(3).velocity_mdeg_s(), 0.0);
+}
+
+TEST(VirtualPrlArm, ReleaseKeepsAFaultReported) {
+  Rig rig;
+  moving(rig);
+  rig.arm->node(2).inject_emcy(0x7310);
+  rig.step_until([&] { return rig.safe(); }, kExchange * kSafeStateCycles);
+  ASSERT_EQ(rig.drives->status().state, DriveState::Fault);
+  ASSERT_TRUE(rig.drives->release().ok());
+  rig.step(100ms);
+  EXPECT_EQ(rig.drives->status().state, DriveState::Fault);
+  EXPECT_EQ(rig.drives->status().fault_joint, 2);
+  EXPECT_EQ(rig.drives->joint(2).fault_cause(), JointFault::Emcy);
+  EXPECT_EQ(rig.drives->status().fault_code, 0x7310U);
+  EXPECT_TRUE(rig.all_drives_stopped());
 }
 
 TEST(VirtualPrlArmFaults, HeartbeatTimeoutOfANodeWhileDisabled) {

@@ -122,6 +122,23 @@ class CanopenDrives final : public JointDrives<Dofs, Scalar> {
     for (CanopenJoint& j : joints_) j.quick_stop();
     pending_init_ = false;
   }
+  /// Ends the session, for example when the program exits: every joint is sent NMT Reset
+  /// Communication (CanopenJoint::release()) and the SYNC and heartbeat stop, so the drives
+  /// do not register the master's silence as a heartbeat loss. Their CiA 402 state stays:
+  /// call it once disable() or quick_stop() has reached them (an exchange later). A latched
+  /// fault stays reported; enable() re-initialises every drive. Returns the first send error
+  /// (those drives keep consuming the heartbeat and stop on the master's silence).
+  Status release() noexcept {
+    if (!config_status_.ok()) return config_status_;
+    pending_init_ = false;
+    released_ = true;
+    Status first;
+    for (int i = 0; i < Dofs; ++i) {
+      const Status s = joints_[static_cast<std::size_t>(i)].release();
+      if (first.ok() && !s.ok()) first = Status(s.error(), i);
+    }
+    return first;
+  }
 
  private:
   Status do_update(Nanoseconds now) noexcept override {
@@ -143,6 +160,7 @@ class CanopenDrives final : public JointDrives<Dofs, Scalar> {
       for (CanopenJoint& j : joints_) claimed = j.handle(f, now) || claimed;
       if (!claimed) ++diagnostics_.frames_ignored;
     }
+    if (released_) return {};
     if (went_bus_off || bus_.status().state == BusState::BusOff) return bus_off();
     if (pending_init_) {
       pending_init_ = false;
@@ -178,6 +196,7 @@ class CanopenDrives final : public JointDrives<Dofs, Scalar> {
 
   Status do_enable() noexcept override {
     if (!config_status_.ok()) return config_status_;
+    released_ = false;
     bool all_disabled = true;
     for (const CanopenJoint& j : joints_) {
       all_disabled = all_disabled && (j.phase() == JointPhase::Disabled || j.phase() == JointPhase::Enabled);
@@ -291,6 +310,7 @@ class CanopenDrives final : public JointDrives<Dofs, Scalar> {
   std::uint32_t fault_code_ = 0;
   bool pending_init_ = false;
   bool bus_fault_ = false;
+  bool released_ = false;  ///< release() ended the session: nothing is sent until enable()
 };
 
 }  // namespace spb::hal::canopen

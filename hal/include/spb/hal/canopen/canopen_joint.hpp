@@ -107,6 +107,13 @@ class CanopenJoint {
   void disable() noexcept;
   /// Quick Stop (the group's safe state) when operational; abandons an initialisation.
   void quick_stop() noexcept;
+  /// Hands the drive back at the end of a session: NMT Reset Communication returns its
+  /// communication objects to their defaults (no heartbeat consumer, default PDOs), so the
+  /// master's silence afterwards is no heartbeat loss, while its CiA 402 state (disabled,
+  /// quick stop or fault) stays. The joint sends nothing more and goes Idle, or stays in
+  /// Fault with its cause; initialise() starts again from scratch. Errors: the bus's send
+  /// errors (not latched as a fault: the drive then stops on the master's silence).
+  Status release() noexcept;
   /// Latches a fault with `cause` and `code` (kept if one is already latched).
   void fault(JointFault cause, std::uint32_t code) noexcept;
 
