@@ -387,6 +387,7 @@ TEST(VirtualPrlArm, ReleaseHandsTheDrivesBackWithoutAHeartbeatLoss) {
   for (int i = 0; i < kDofs; ++i) {
     EXPECT_FALSE(rig.arm->node(i).master_heartbeat_lost()) << i;
     EXPECT_EQ(rig.arm->node(i).consumer_heartbeat(), 0U) << i;
+    EXPECT_EQ(rig.arm->node(i).sync_timeout_factor(), 5) << i << ": 0x200E is no communication object";
     EXPECT_EQ(rig.arm->node(i).nmt_state(), co::NmtState::PreOperational) << i;
     EXPECT_EQ(rig.arm->node(i).drive_state(), co::Cia402State::ReadyToSwitchOn) << i;
     EXPECT_EQ(rig.arm->node(i).velocity_mdeg_s(), 0.0) << i;

@@ -68,7 +68,6 @@ void VirtualPrlNode::send(const CanFrame& f) noexcept {
 void VirtualPrlNode::reset_communication() noexcept {
   heartbeat_ms_ = 0;
   consumer_ = {};
-  sync_timeout_factor_ = 0;
   rpdo1_ = Pdo{co::kRpdo1Base + id_, 1, 3,
                {pdo_mapping_entry(co::object::kControlword, 0, 16),
                 pdo_mapping_entry(co::object::kVlTargetVelocity, 0, 16),
@@ -101,6 +100,7 @@ void VirtualPrlNode::power_on(Nanoseconds now) noexcept {
   limit_max_ = default_limit_;
   error_register_ = 0;
   nmt_start_since_fault_ = true;
+  sync_timeout_factor_ = 0;  // manufacturer area (0x200E): reset by power-on, not by NMT
   next_heartbeat_ = now;
   reset_communication();
 }
