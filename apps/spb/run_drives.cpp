@@ -164,7 +164,7 @@ int RunDrives::open_canopen(const RunDriveOptions& options, hal::Clock& clock) {
 }
 
 RunDrives::~RunDrives() {
-  if (!canopen_ || !canopen_->configuration_status().ok()) return;
+  if (!canopen_) return;  // created only once its configuration has been validated
   if (const Status s = canopen_->release(); !s.ok()) {
     std::fprintf(stderr, "spb run: warning: NMT reset communication to joint %d failed (%s): its drive will "
                  "register the master's silence as a heartbeat loss\n", s.index() + 1, to_string(s.error()));

@@ -146,15 +146,19 @@ Status CanopenJoint::send(const CanFrame& f) noexcept {
   return s;
 }
 
-Status CanopenJoint::initialise(Nanoseconds now) noexcept {
-  if (bus_ == nullptr) return Error::InvalidArgument;
+void CanopenJoint::forget_session() noexcept {
   sdo_.cancel();
   heartbeat_.disarm();
-  fault_cause_ = JointFault::None;
-  fault_code_ = 0;
   nmt_started_ = false;
   awaiting_tpdo_ = false;
   fresh_ = false;
+}
+
+Status CanopenJoint::initialise(Nanoseconds now) noexcept {
+  if (bus_ == nullptr) return Error::InvalidArgument;
+  forget_session();
+  fault_cause_ = JointFault::None;
+  fault_code_ = 0;
   have_statusword_ = false;
   received_ = 0;
   misses_ = 0;
@@ -169,11 +173,7 @@ Status CanopenJoint::initialise(Nanoseconds now) noexcept {
 
 Status CanopenJoint::release() noexcept {
   if (bus_ == nullptr) return Error::InvalidArgument;
-  sdo_.cancel();
-  heartbeat_.disarm();
-  nmt_started_ = false;
-  awaiting_tpdo_ = false;
-  fresh_ = false;
+  forget_session();
   if (phase_ != JointPhase::Fault) phase_ = JointPhase::Idle;
   return bus_->send(nmt_frame(NmtCommand::ResetCommunication, config_.node_id));
 }

@@ -66,18 +66,16 @@ ClockPair read_clock_pair() noexcept {
   constexpr int kTries = 3;
   constexpr hal::Nanoseconds kTightEnough{20'000};
   ClockPair best{};
-  hal::Nanoseconds best_bracket{-1};
-  for (int i = 0; i < kTries; ++i) {
+  hal::Nanoseconds best_bracket = hal::Nanoseconds::max();
+  for (int i = 0; i < kTries && best_bracket > kTightEnough; ++i) {
     const hal::Nanoseconds before = read_clock(CLOCK_REALTIME);
     const hal::Nanoseconds mono = read_clock(CLOCK_MONOTONIC);
     const hal::Nanoseconds after = read_clock(CLOCK_REALTIME);
-    const hal::Nanoseconds bracket = after - before;  // negative only if the clock was stepped
-    if (best_bracket.count() < 0 || (bracket.count() >= 0 && bracket < best_bracket)) {
-      best = {mono, before + bracket / 2};
+    // A realtime clock stepped back between the reads gives the widest bracket there is.
+    const hal::Nanoseconds bracket = after >= before ? after - before : hal::Nanoseconds::max();
+    if (i == 0 || bracket < best_bracket) {
+      best = {mono, before + (after - before) / 2};
       best_bracket = bracket;
-    }
-    if (best_bracket.count() >= 0 && best_bracket <= kTightEnough) {
-      break;
     }
   }
   return best;

@@ -166,6 +166,9 @@ class CanopenJoint {
 
  private:
   void leave_operation(JointPhase target) noexcept;
+  // The node's communication is about to be reset (NMT Reset Communication): no SDO in
+  // flight, no heartbeat or TPDO expected, no fresh measurement, not started.
+  void forget_session() noexcept;
   void start_step(Nanoseconds now) noexcept;
   void advance_config(Nanoseconds now) noexcept;
   void finish_config(Nanoseconds now) noexcept;
