@@ -360,6 +360,7 @@ int run_table(std::vector<Case>& cases, int argc, char** argv) {
   target("pose+velocity+acceleration, linear, below KDL", instr("spb.pva.linear.d"), instr("kdl.pva.linear"));
   target("pose+velocity+acceleration, blend, below KDL", instr("spb.pva.blend.d"), instr("kdl.pva.blend"));
   target("full control step", instr("spb.step.d"), 12000);
+  target("tracking cycle, double", instr("spb.cycle.d"), 15000);
   target("generation per waypoint", slope("spb"), 600);
   bool allocation_free = true;
   for (const Row& r : rows)

@@ -1,6 +1,7 @@
 // spb control rows for the LWA4: forward kinematics, Jacobian, the damped pseudo-inverse of
 // eq. 32 and the full control step (trajectory sample + WorkspaceController::step: FK,
-// Jacobian, pseudo-inverse, null-space term, velocity and position limits), double and float.
+// Jacobian, pseudo-inverse, null-space term, velocity and position limits), and the whole
+// tracking cycle (TrackingCycle::update against an ideal arm), double and float.
 #include <cmath>
 #include <memory>
 #include <string>
@@ -10,6 +11,7 @@
 #include "scenario.hpp"
 #include "spb/damped_pseudo_inverse.hpp"
 #include "spb/lwa4d.hpp"
+#include "spb/tracking_cycle.hpp"
 #include "spb/trajectory.hpp"
 #include "spb/workspace_controller.hpp"
 
@@ -141,6 +143,65 @@ std::unique_ptr<Runner> make_step() {
   return make_runner(eval, verify);
 }
 
+// One TrackingCycle::update per call while an ideal arm (phi += v dt) follows the evaluation
+// path; the run restarts from its first waypoint when it has stopped.
+template <class Scalar>
+std::unique_ptr<Runner> make_cycle() {
+  using Cycle = TrackingCycle<kLwa4dDofs, Scalar>;
+  struct State {
+    Chain<kLwa4dDofs, Scalar> chain = lwa4d_chain<Scalar>();
+    Cycle cycle{chain};
+    Trajectory<kDefaultTrajectoryCapacity, Scalar> trajectory;
+    Joints<Scalar> start = lwa4d_nominal<Scalar>();
+    Joints<Scalar> phi = lwa4d_nominal<Scalar>();
+    typename Cycle::Input in;
+    typename Cycle::Output out;
+    Status started = Error::InvalidArgument;
+    std::uint64_t k = 0;
+    std::uint64_t runs = 0;
+    void restart() {
+      started = cycle.start(trajectory);
+      phi = start;
+      out = typename Cycle::Output{};
+      ++runs;
+    }
+  };
+  auto s = std::make_shared<State>();
+  (void)s->trajectory.generate(waypoints_of<Scalar>(evaluation_path()));
+  (void)s->cycle.configure({}, {}, lwa4d_limits<Scalar>(), lwa4d_nominal<Scalar>());
+  if (s->trajectory.size() > 0) {
+    // Start on the path: joint angles whose flange pose is the first waypoint.
+    WorkspaceController<kLwa4dDofs, Scalar> ik(s->chain);
+    (void)ik.configure({}, lwa4d_limits<Scalar>(), lwa4d_nominal<Scalar>());
+    typename WorkspaceController<kLwa4dDofs, Scalar>::Command c;
+    const Pose<Scalar> first{s->trajectory.waypoint(0).x, s->trajectory.waypoint(0).q};
+    for (int i = 0; i < 20000 && ik.step(hold_reference(first), s->start, c).ok(); ++i) {
+      s->start += c.velocity * Scalar(0.001);
+    }
+  }
+  s->restart();
+  auto eval = [s] {
+    if (s->out.disable) s->restart();
+    if (s->out.finished) s->cycle.request_stop(StopReason::Completed);
+    s->in.position = s->phi;
+    s->in.valid = true;
+    s->in.stamp = std::chrono::milliseconds(s->k);
+    s->in.cycle = s->k++;
+    s->cycle.update(s->in, s->out);
+    s->phi += s->out.velocity * Scalar(0.001);
+    return s->out.state;
+  };
+  auto verify = [s](TrackingState) {
+    if (s->trajectory.size() == 0) return std::string("trajectory generation failed");
+    if (!s->started.ok()) return std::string("TrackingCycle::start failed");
+    if (!s->out.velocity.allFinite()) return std::string("non-finite command");
+    if (s->runs == 1 && s->out.reason != StopReason::None && s->out.reason != StopReason::Completed)
+      return std::string("the tracking cycle stopped: ") + to_string(s->out.reason);
+    return std::string();
+  };
+  return make_runner(eval, verify);
+}
+
 }  // namespace
 
 void add_spb_control_cases(std::vector<Case>& cases) {
@@ -155,6 +216,9 @@ void add_spb_control_cases(std::vector<Case>& cases) {
   row("spb.step.d", "spb full control step (sample + FK + J + J+ + null space + limits), double",
       "kdl.step", make_step<double>);
   row("spb.step.f", "spb full control step, float", "spb.step.d", make_step<float>);
+  row("spb.cycle.d", "spb tracking cycle (clock + sample + control step + governor + filter + stops), double",
+      "spb.step.d", make_cycle<double>);
+  row("spb.cycle.f", "spb tracking cycle, float", "spb.cycle.d", make_cycle<float>);
 }
 
 }  // namespace spb::bench

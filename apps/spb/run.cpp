@@ -1,8 +1,11 @@
-// spb run: the trajectory and the workspace controller in real time at 1 kHz on the cyclic
+// spb run: the tracking cycle (spb/tracking_cycle.hpp) in real time at 1 kHz on the cyclic
 // executive (POSIX clock), against joint drives chosen with --drives. The loop never does I/O:
-// telemetry goes through a lock-free ring to a writer thread; a progress line (terminal only)
-// comes from another non-RT thread. Ctrl-C / SIGTERM enter the safe stop (ramp, disable).
+// telemetry goes through a lock-free ring to a writer thread; operator commands read from
+// standard input by another thread come through a second ring; a progress line (terminal only)
+// comes from a third. Ctrl-C / SIGTERM / SIGHUP stop on the path (a second one: the joint-space
+// stop at once).
 
+#include <poll.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -27,34 +30,33 @@
 #include "spb/port/linux/rt_setup.hpp"
 #include "spb/port/linux/telemetry_writer.hpp"
 #include "spb/run_drives.hpp"
-#include "spb/safe_stop.hpp"
 #include "spb/spsc_ring.hpp"
 #include "spb/tasks.hpp"
+#include "spb/tracking_cycle.hpp"
 #include "spb/trajectory.hpp"
-#include "spb/workspace_controller.hpp"
 
 namespace spb::app {
 namespace {
 
 constexpr double kPeriod = 0.001;
 constexpr std::uint32_t kWatchdogCycles = 10;
-constexpr double kStopDeceleration = 2.0;  // rad/s^2 per joint during the safe stop
 constexpr int kRtPriority = 80;
 constexpr std::size_t kRtStackPrefault = 256 * 1024;
 constexpr std::size_t kRingCapacity = 16384;  // 16 s of records at 1 kHz
 
-using Controller = WorkspaceController<kLwa4dDofs, double>;
+using Cycle = TrackingCycle<kLwa4dDofs, double>;
 using Drives = hal::JointDrives<kLwa4dDofs, double>;
-using Stop = SafeStop<kLwa4dDofs, double>;
 
 constexpr const char* kRunHelp = R"(usage: spb run (WAYPOINTS.csv | --task NAME) --drives sim [OPTIONS]
        spb run (WAYPOINTS.csv | --task NAME) --drives canopen --iface IFACE [--mode ip|vl]
                [--first-node ID] [--exchange-ms N] [--stale-exchanges N] [OPTIONS]
        spb run (WAYPOINTS.csv | --task NAME) --print-start
-OPTIONS: [--duration S] [--rt] [--require-rt] [--cpu N] [--stop-after-overruns N] [--log FILE]
+OPTIONS: [--duration S] [--speed F] [--late-cycles N] [--rt] [--require-rt] [--cpu N]
+         [--stop-after-overruns N] [--log FILE]
 
-Runs the trajectory and the workspace controller in real time, one cycle per millisecond on
-CLOCK_MONOTONIC, against the joint drives named by --drives:
+Runs the tracking cycle (trajectory clock, reference, workspace controller, joint limits kept
+by slowing along the path, jerk-bounded joint commands, supervision and stops) in real time,
+one cycle per millisecond on CLOCK_MONOTONIC, against the joint drives named by --drives:
   sim       the kinematic LWA4D of port/sim (no hardware); it starts with its flange on the
             first waypoint
   canopen   the LWA4's seven CiA 402 joint modules on the SocketCAN interface IFACE, node ids
@@ -72,14 +74,20 @@ CLOCK_MONOTONIC, against the joint drives named by --drives:
             first waypoint); --print-start prints it.
 --print-start prints the start configuration (joint angles in degrees, comma-separated, as
 `spb virtual-arm --initial-deg` takes them) and exits.
-The run ends after --duration (default:
-last waypoint + 0.5 s), on Ctrl-C or SIGTERM, or on a fault; every end goes through the safe
-stop: the joint velocity command ramps to zero at <= 2 rad/s^2, then the drives are disabled.
-The safe stop is also entered on a drive fault or error, a measurement stale for 5 cycles
-(canopen: for --stale-exchanges + 1 exchanges), a non-finite or failed controller output, a
-missed watchdog (10 cycles), or with
+The run ends after --duration S (default: when the trajectory has been followed to its end),
+on a stop command, Ctrl-C, SIGTERM or SIGHUP, or on a fault. A stop on request or at the end
+is a stop on the path: the speed factor goes to zero under the joint limits, the arm holds on
+the path for 0.2 s, then the drives are disabled; a second signal skips to the joint-space
+stop. The joint-space stop (the last command ramped to zero, then disable) ends a drive fault
+or error, a measurement stale for 5 cycles (canopen: for --stale-exchanges + 1 exchanges), a
+non-finite or failed controller output, a release later than --late-cycles N periods
+(default 3; the reference never jumps ahead), a missed watchdog (10 cycles), or with
 --stop-after-overruns N after N consecutive overruns (default: overruns are skipped and
-counted, never caught up in a burst).
+counted, never caught up in a burst). A tracking error past 5 mm or 0.05 rad (a target out of
+reach, a joint at its limit) stops on the path and says which waypoint or joint.
+
+Operator commands, one per line on standard input while the loop runs: pause, resume,
+speed F (F in [0, 1]), stop.
 
 Options:
   --rt            lock memory, prefault the stack, 1 ns timer slack, SCHED_FIFO priority 80
@@ -87,6 +95,8 @@ Options:
   --require-rt    like --rt, but any failed step is fatal (exit 1)
   --cpu N         pin the loop to CPU N
   --log FILE      write one CSV line per cycle (from a non-real-time thread)
+  --speed F       initial operator speed factor in [0, 1] (default 1)
+  --late-cycles N a release more than N periods late stops the run (default 3)
 
 Prints at exit: how it ended, cycles, overruns and skipped releases, release jitter and
 execution time (min/p50/p99/max, 1 us bins, exact max), telemetry records written and dropped.
@@ -105,6 +115,8 @@ struct RunOptions {
   bool require_rt = false;
   int cpu = -1;
   std::uint32_t stop_after_overruns = 0;
+  double speed = 1.0;
+  std::uint32_t late_cycles = 3;
 };
 
 bool parse_number(const char* text, double& value) {
@@ -162,6 +174,16 @@ int parse_options(int argc, char** argv, RunOptions& opt) {
         return usage_error("--duration needs a positive number of seconds, got", argv[i]);
       }
       opt.duration = number;
+    } else if (a == "--speed" && has_value) {
+      if (!parse_number(argv[++i], number) || number < 0.0 || number > 1.0) {
+        return usage_error("--speed needs a factor from 0 to 1, got", argv[i]);
+      }
+      opt.speed = number;
+    } else if (a == "--late-cycles" && has_value) {
+      if (!parse_number(argv[++i], number) || number < 1.0 || number > 1000.0 || number != std::floor(number)) {
+        return usage_error("--late-cycles needs a whole number from 1 to 1000, got", argv[i]);
+      }
+      opt.late_cycles = static_cast<std::uint32_t>(number);
     } else if ((a == "--cpu" || a == "--stop-after-overruns") && has_value) {
       if (!parse_number(argv[++i], number) || number < 0.0 || number > 1e6 || number != std::floor(number) ||
           (a == "--stop-after-overruns" && number == 0.0)) {
@@ -201,25 +223,35 @@ int parse_options(int argc, char** argv, RunOptions& opt) {
 // One cycle of telemetry: fixed size, trivially copyable, pushed by the RT loop.
 struct Record {
   std::uint64_t cycle;
-  double t;                  // trajectory time (s)
+  double t;                  // time since the start of the run (s)
   std::int64_t jitter_ns;    // start - release
-  std::int64_t compute_ns;   // trajectory sample + control step
-  std::uint8_t state;        // SafeStopState
+  std::int64_t compute_ns;   // the tracking cycle's update()
+  std::uint8_t state;        // TrackingState
   double phi[kLwa4dDofs];    // measured joint angles (rad)
   double command[kLwa4dDofs];  // joint velocity command sent (rad/s)
-  double x[3];               // measured flange position (m)
-  double q[4];               // measured flange orientation qw,qx,qy,qz
+  double x[3];               // reference flange position (m)
+  double q[4];               // reference flange orientation qw,qx,qy,qz
   double position_error;     // m
   double orientation_error;  // rad
+  double tau;                // trajectory clock time (s)
+  double sigma;              // speed factor
+  std::int8_t limiting_joint;  // 1-7, 0: none
 };
 
 using Ring = SpscRing<Record, kRingCapacity>;
 using Writer = port::linux_::TelemetryWriter<Record, kRingCapacity>;
 Ring g_ring;  // static storage: no heap, locked by mlockall
 
+// An operator command read from standard input, for the RT loop.
+struct OperatorMessage {
+  OperatorCommand command;
+  double speed;
+};
+SpscRing<OperatorMessage, 64> g_operator;
+
 constexpr const char* kLogHeader =
     "cycle,t,jitter_us,compute_us,state,phi1,phi2,phi3,phi4,phi5,phi6,phi7,cmd1,cmd2,cmd3,cmd4,cmd5,"
-    "cmd6,cmd7,x,y,z,qw,qx,qy,qz,position_error,orientation_error\n";
+    "cmd6,cmd7,x,y,z,qw,qx,qy,qz,position_error,orientation_error,tau,sigma,limiting_joint\n";
 
 int format_record(const Record& r, char* buf, std::size_t size) noexcept {
   int n = std::snprintf(buf, size, "%" PRIu64 ",%.6f,%.3f,%.3f,%u", r.cycle, r.t,
@@ -237,6 +269,9 @@ int format_record(const Record& r, char* buf, std::size_t size) noexcept {
   for (double v : r.q) put(v);
   put(r.position_error);
   put(r.orientation_error);
+  put(r.tau);
+  put(r.sigma);
+  put(r.limiting_joint);
   if (n >= 0 && static_cast<std::size_t>(n) + 1 < size) {
     buf[n++] = '\n';
     buf[n] = '\0';
@@ -246,21 +281,24 @@ int format_record(const Record& r, char* buf, std::size_t size) noexcept {
   return n;
 }
 
+volatile sig_atomic_t g_signal = 0;
+std::atomic<int> g_signals{0};  // signals received; the RT loop acts on the count
+
 // Everything the cycle touches. Built before the loop; the loop itself never allocates.
 struct Loop {
   hal::Clock* clock = nullptr;
-  const TaskTrajectory* trajectory = nullptr;
-  Controller* controller = nullptr;
+  Cycle* cycle = nullptr;
   Drives* drives = nullptr;
-  Stop stop;
-  TrajectoryCursor cursor;
-  Controller::Command command;
+  Cycle::Input in;
+  Cycle::Output out;
   Status drive_status;
-  double t0 = 0.0;
+  std::uint64_t end_cycle = 0;   // --duration: the stop on the path starts here (0: at the end)
+  std::uint64_t stop_cycle = 0;  // cycle at which the tracking cycle started to stop
+  int signals_seen = 0;
   bool log = false;
   Record record{};
   // Read by the progress thread.
-  std::atomic<std::uint64_t> cycle{0};
+  std::atomic<std::uint64_t> cycles{0};
   std::atomic<int> waypoint{0};
 };
 
@@ -269,82 +307,82 @@ void drives_task(Loop& loop, CycleContext& c) {
   if (!s.ok()) loop.drive_status = s;
 }
 
-void control_task(Loop& loop, CycleContext& c) {
+// One tracking cycle against the drives; true once the drives are disabled.
+bool track(Loop& loop, CycleContext& c) {
   const std::uint64_t k = c.cycle();
-  const double t = loop.t0 + static_cast<double>(k) * kPeriod;
   const auto m = loop.drives->read();
-  bool ok = loop.stop.check_measurement(k, m.valid, m.stamp);
-  ok = ok && loop.stop.check_drives(k, loop.drives->status().state == hal::DriveState::Fault);
-  if (ok && !loop.drive_status.ok()) {
-    loop.stop.trigger(StopReason::DriveError, k);
-    ok = false;
+  Cycle::Input& in = loop.in;
+  in.position = m.position;
+  in.valid = m.valid;
+  in.stamp = m.stamp;
+  in.drive_fault = loop.drives->status().state == hal::DriveState::Fault;
+  in.drive_error = !loop.drive_status.ok();
+  in.cycle = k;
+  in.lateness = std::chrono::duration<double>(c.start() - c.release()).count();
+  in.command = OperatorCommand::None;
+  OperatorMessage message{};
+  if (g_operator.try_pop(message)) {
+    in.command = message.command;
+    in.speed = message.speed;
+  }
+  const int signals = g_signals.load(std::memory_order_relaxed);
+  if (signals != loop.signals_seen) {
+    if (loop.signals_seen == 0) in.command = OperatorCommand::Stop;
+    if (signals > 1) loop.cycle->abort(StopReason::Request);
+    loop.signals_seen = signals;
+  }
+  if ((loop.end_cycle > 0 && k >= loop.end_cycle) || (loop.end_cycle == 0 && loop.out.finished)) {
+    loop.cycle->request_stop(StopReason::Completed);
   }
   const hal::Nanoseconds tic = loop.clock->now();
-  if (ok) {
-    const Sample<double> ref = loop.trajectory->evaluate<Eval::Velocity>(t, loop.cursor);
-    loop.waypoint.store(ref.index, std::memory_order_relaxed);
-    const Status s = loop.controller->step(ref, m.position, loop.command);
-    if (!s.ok()) {
-      loop.stop.trigger(s.error() == Error::NonFinite ? StopReason::NonFiniteCommand : StopReason::ControllerError, k);
-      ok = false;
-    }
-  }
-  ok = ok && loop.stop.check_command(k, loop.command.velocity);
-  if (ok && !loop.drives->command_velocity(loop.command.velocity).ok()) {
-    loop.stop.trigger(StopReason::DriveError, k);
-    ok = false;
-  }
-  if (ok) {
-    c.kick_watchdog();
-  } else {
-    c.request_stop(loop.stop.reason());
+  loop.cycle->update(in, loop.out);
+  const Cycle::Output& out = loop.out;
+  if (out.state == TrackingState::Stopping && loop.stop_cycle == 0) loop.stop_cycle = k;
+  if (out.disable) {
+    loop.drives->disable();
+  } else if (!loop.drives->command_velocity(out.velocity).ok()) {
+    loop.drive_status = Error::DriveFault;
   }
   Record& r = loop.record;
   r.cycle = k;
-  r.t = t;
+  r.t = static_cast<double>(k) * kPeriod;
   r.jitter_ns = (c.start() - c.release()).count();
   r.compute_ns = (loop.clock->now() - tic).count();
+  r.state = static_cast<std::uint8_t>(out.state);
   for (int i = 0; i < kLwa4dDofs; ++i) {
     r.phi[i] = m.position(i);
-    r.command[i] = ok ? loop.command.velocity(i) : 0.0;
+    r.command[i] = out.velocity(i);
   }
-  const Pose<double>& pose = loop.command.pose;
-  for (int i = 0; i < 3; ++i) r.x[i] = pose.x(i);
-  r.q[0] = pose.q.w();
-  r.q[1] = pose.q.x();
-  r.q[2] = pose.q.y();
-  r.q[3] = pose.q.z();
-  r.position_error = loop.command.position_error;
-  r.orientation_error = loop.command.orientation_error;
-  loop.cycle.store(k, std::memory_order_relaxed);
+  for (int i = 0; i < 3; ++i) r.x[i] = out.reference.x(i);
+  r.q[0] = out.reference.q.w();
+  r.q[1] = out.reference.q.x();
+  r.q[2] = out.reference.q.y();
+  r.q[3] = out.reference.q.z();
+  r.position_error = out.position_error;
+  r.orientation_error = out.orientation_error;
+  r.tau = out.clock_time;
+  r.sigma = out.sigma;
+  r.limiting_joint = static_cast<std::int8_t>(out.limiting_joint + 1);
+  loop.waypoint.store(out.reference.index, std::memory_order_relaxed);
+  loop.cycles.store(k, std::memory_order_relaxed);
+  return out.disable;
 }
 
+void control_task(Loop& loop, CycleContext& c) {
+  if (track(loop, c)) {
+    c.request_stop(loop.out.reason);
+  }
+  c.kick_watchdog();
+}
+
+// The executive's stop (its overrun policy or watchdog, or the end of the tracking cycle):
+// the tracking cycle's joint-space stop unless it has already stopped.
 bool safe_state(Loop& loop, CycleContext& c) {
-  loop.stop.trigger(c.stop_reason(), c.stop_cycle());
-  const Stop::Action action = loop.stop.step();
-  Record& r = loop.record;
-  r.cycle = c.cycle();
-  r.t = loop.t0 + static_cast<double>(c.cycle()) * kPeriod;
-  r.jitter_ns = (c.start() - c.release()).count();
-  r.compute_ns = 0;
-  const auto m = loop.drives->read();
-  for (int i = 0; i < kLwa4dDofs; ++i) {
-    r.phi[i] = m.position(i);
-    r.command[i] = action.command(i);
-  }
-  loop.cycle.store(c.cycle(), std::memory_order_relaxed);
-  if (action.disable) {
-    loop.drives->disable();
-    r.state = static_cast<std::uint8_t>(loop.stop.state());
-    return true;
-  }
-  if (!loop.drives->command_velocity(action.command).ok()) loop.stop.abort_ramp();
-  r.state = static_cast<std::uint8_t>(loop.stop.state());
-  return false;
+  if (loop.cycle->state() != TrackingState::Stopped) loop.cycle->abort(c.stop_reason());
+  return track(loop, c);
 }
 
 void telemetry_task(Loop& loop, CycleContext&) {
-  loop.record.state = static_cast<std::uint8_t>(loop.stop.state());
   if (loop.log) (void)g_ring.try_push(loop.record);
 }
 
@@ -356,20 +394,65 @@ constexpr Task<Loop> kTasks[] = {
 
 using Executive = CyclicExecutive<Loop, hal::Clock>;
 
-std::atomic<Executive*> g_executive{nullptr};
-volatile sig_atomic_t g_signal = 0;
-
 void on_signal(int sig) {
   g_signal = sig;
-  if (Executive* e = g_executive.load()) e->request_stop(StopReason::Request);
+  g_signals.fetch_add(1, std::memory_order_relaxed);
 }
 
+// Installed before start-up, so that a signal during the CANopen start-up is not fatal.
 void install_signal_handlers() {
   struct sigaction action {};
   action.sa_handler = on_signal;
   sigemptyset(&action.sa_mask);
   sigaction(SIGINT, &action, nullptr);
   sigaction(SIGTERM, &action, nullptr);
+  sigaction(SIGHUP, &action, nullptr);
+}
+
+const char* signal_name(int sig) {
+  return sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : sig == SIGHUP ? "SIGHUP" : "signal";
+}
+
+// Operator commands from standard input, until `done` or end of input: one per line (pause,
+// resume, speed F, stop); anything else gets one line on stderr and is ignored.
+void read_operator_commands(const std::atomic<bool>& done) {
+  std::string line;
+  char buf[256];
+  while (!done.load()) {
+    pollfd p{STDIN_FILENO, POLLIN, 0};
+    const int ready = poll(&p, 1, 100);
+    if (ready < 0 && errno == EINTR) continue;
+    if (ready <= 0) {
+      if (ready < 0) return;
+      continue;
+    }
+    const ssize_t n = read(STDIN_FILENO, buf, sizeof buf);
+    if (n <= 0) return;  // end of input (or an error): no more commands
+    for (ssize_t i = 0; i < n; ++i) {
+      if (buf[i] != '\n') {
+        if (line.size() < 256) line += buf[i];
+        continue;
+      }
+      OperatorMessage m{OperatorCommand::None, 1.0};
+      double speed = 0.0;
+      if (line == "pause") {
+        m.command = OperatorCommand::Pause;
+      } else if (line == "resume") {
+        m.command = OperatorCommand::Resume;
+      } else if (line == "stop") {
+        m.command = OperatorCommand::Stop;
+      } else if (line.rfind("speed ", 0) == 0 && parse_number(line.c_str() + 6, speed) && speed >= 0.0 &&
+                 speed <= 1.0) {
+        m = {OperatorCommand::Speed, speed};
+      }
+      if (m.command == OperatorCommand::None) {
+        if (!line.empty()) std::fprintf(stderr, "spb run: unknown command (pause, resume, speed F with F in [0, 1], stop)\n");
+      } else if (!g_operator.try_push(m)) {
+        std::fprintf(stderr, "spb run: too many commands at once; one was dropped\n");
+      }
+      line.clear();
+    }
+  }
 }
 
 // One statistics line; a quantile past the histogram's range prints as "> range".
@@ -423,6 +506,7 @@ int check_start_pose(const Chain<kLwa4dDofs, double>& chain, const StartConfigur
 int run_main(int argc, char** argv) {
   RunOptions opt;
   if (const int status = parse_options(argc, argv, opt); status >= 0) return status;
+  install_signal_handlers();
   auto trajectory = std::make_unique<TaskTrajectory>();
   if (const int status = load_task_or_file("run", opt.task, opt.input, *trajectory); status >= 0) return status;
 
@@ -435,25 +519,20 @@ int run_main(int argc, char** argv) {
     std::printf("\n");
     return 0;
   }
-  auto controller = std::make_unique<Controller>(chain);
-  if (const Status s = controller->configure({}, run_joint_limits(opt.drives), nominal); !s.ok()) {
-    std::fprintf(stderr, "spb run: controller configuration: %s\n", to_string(s.error()));
-    return 1;
-  }
+  auto cycle = std::make_unique<Cycle>(chain);
+  const JointLimits<kLwa4dDofs, double> limits = run_joint_limits(opt.drives);
 
   port::linux_::PosixClock clock;
   auto loop = std::make_unique<Loop>();
   loop->clock = &clock;
-  loop->trajectory = trajectory.get();
-  loop->controller = controller.get();
-  loop->t0 = trajectory->start_time();
+  loop->cycle = cycle.get();
   loop->log = !opt.log.empty();
+  if (opt.duration > 0.0) loop->end_cycle = static_cast<std::uint64_t>(std::llround(opt.duration / kPeriod));
 
-  const double duration = opt.duration > 0.0 ? opt.duration : trajectory->end_time() - loop->t0 + 0.5;
+  const double duration = opt.duration > 0.0 ? opt.duration : trajectory->end_time() - trajectory->start_time();
   ExecutiveConfig config;
   config.period = std::chrono::milliseconds(1);
   config.watchdog_cycles = kWatchdogCycles;
-  config.max_cycles = static_cast<std::uint64_t>(std::llround(duration / kPeriod));
   if (opt.stop_after_overruns > 0) {
     config.overrun_policy = OverrunPolicy::StopAfterConsecutive;
     config.max_consecutive_overruns = opt.stop_after_overruns;
@@ -483,10 +562,12 @@ int run_main(int argc, char** argv) {
   }
   std::atomic<bool> done{false};
   std::thread progress;
+  std::thread commands([&done] { read_operator_commands(done); });
   // Ends the helper threads on an early exit; returns `status`.
   const auto stop_threads = [&](int status) {
     done.store(true);
     if (progress.joinable()) progress.join();
+    commands.join();
     if (writer) (void)writer->stop();
     if (log != nullptr) std::fclose(log);
     return status;
@@ -497,7 +578,7 @@ int run_main(int argc, char** argv) {
       const int n = trajectory->size();
       while (!done.load()) {
         std::this_thread::sleep_for(std::chrono::milliseconds(200));
-        const double elapsed = static_cast<double>(loop->cycle.load(std::memory_order_relaxed)) * kPeriod;
+        const double elapsed = static_cast<double>(loop->cycles.load(std::memory_order_relaxed)) * kPeriod;
         std::printf("\r\033[K%7.1f / %.1f s   waypoint %d/%d", elapsed, duration,
                     loop->waypoint.load(std::memory_order_relaxed) + 1, n);
         std::fflush(stdout);
@@ -538,22 +619,37 @@ int run_main(int argc, char** argv) {
     return stop_threads(status);
   }
   loop->drives = &drives;
-  Stop::Config stop_config;
-  stop_config.max_deceleration = kStopDeceleration;
-  stop_config.period = kPeriod;
-  stop_config.stale_limit = run_drives.stale_cycles();
-  if (const Status s = loop->stop.configure(stop_config); !s.ok()) return stop_threads(1);
+  Cycle::Config cycle_config;
+  cycle_config.period = kPeriod;
+  cycle_config.stale_limit = run_drives.stale_cycles();
+  cycle_config.late_cycles = opt.late_cycles;
+  if (const Status s = cycle->configure(cycle_config, {}, limits, nominal); !s.ok()) {
+    std::fprintf(stderr, "spb run: tracking cycle configuration: %s\n", to_string(s.error()));
+    drives.disable();
+    run_drives.drain(clock, 0.05);
+    return stop_threads(1);
+  }
+  if (const Status s = cycle->start(*trajectory, opt.speed); !s.ok()) {
+    std::fprintf(stderr, "spb run: tracking cycle start: %s\n", to_string(s.error()));
+    drives.disable();
+    run_drives.drain(clock, 0.05);
+    return stop_threads(1);
+  }
   std::printf("drives: %s\n", run_drives.description().c_str());
   std::fflush(stdout);
+  if (g_signals.load() > 0) {
+    std::printf("ended: stop requested (%s) during start-up; drives disabled\n", signal_name(g_signal));
+    drives.disable();
+    run_drives.drain(clock, 0.05);
+    return stop_threads(0);
+  }
 
-  g_executive.store(executive.get());
-  install_signal_handlers();
   const Result<ExecutiveReport> result = executive->run(*loop);
-  g_executive.store(nullptr);
-  run_drives.drain(clock, 0.05);  // the safe stop's disable reaches CANopen drives
+  run_drives.drain(clock, 0.05);  // the stop's disable reaches CANopen drives
 
   done.store(true);
   if (progress.joinable()) progress.join();
+  commands.join();
   Status log_status;
   if (writer) {
     log_status = writer->stop();
@@ -564,11 +660,15 @@ int run_main(int argc, char** argv) {
     return 1;
   }
   const ExecutiveReport& r = result.value();
-  std::printf("ended: %s", to_string(r.reason));
-  if (r.reason == StopReason::Request && g_signal != 0) std::printf(" (%s)", g_signal == SIGINT ? "SIGINT" : "SIGTERM");
+  // The tracking cycle's reason, or the executive's when it stopped first (overrun, watchdog).
+  const StopReason reason = cycle->reason() != StopReason::None ? cycle->reason() : r.reason;
+  const std::uint64_t stop_cycle = loop->stop_cycle != 0 ? loop->stop_cycle : r.stop_cycle;
+  std::printf("ended: %s", to_string(reason));
+  if (reason == StopReason::Request && g_signal != 0) std::printf(" (%s)", signal_name(g_signal));
+  if (reason == StopReason::OutOfReach) std::printf(" (waypoint %d)", loop->out.reason_index + 1);
+  if (reason == StopReason::PositionLimit) std::printf(" (joint %d)", loop->out.reason_index + 1);
   const hal::DriveState end_state = drives.status().state;
-  std::printf(" at cycle %" PRIu64 "; safe stop %" PRIu64 " cycles, drives %s\n", r.stop_cycle,
-              r.last_cycle - r.stop_cycle,
+  std::printf(" at cycle %" PRIu64 "; stop %" PRIu64 " cycles, drives %s\n", stop_cycle, r.last_cycle - stop_cycle,
               end_state == hal::DriveState::Disabled ? "disabled"
               : end_state == hal::DriveState::Fault  ? "faulted (held in their safe state)"
                                                       : "NOT disabled");
@@ -595,7 +695,7 @@ int run_main(int argc, char** argv) {
     std::fprintf(stderr, "spb run: writing '%s' failed: %s\n", opt.log.c_str(), to_string(log_status.error()));
     return 1;
   }
-  return r.reason == StopReason::Completed || r.reason == StopReason::Request ? 0 : 1;
+  return reason == StopReason::Completed || reason == StopReason::Request ? 0 : 1;
 }
 
 }  // namespace spb::app

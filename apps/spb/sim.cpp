@@ -1,5 +1,5 @@
-// spb sim: the whole loop in simulated time: trajectory -> workspace controller -> kinematic
-// LWA4D (port/sim), at 1 kHz, as fast as the machine runs. Prints a tracking summary and,
+// spb sim: the tracking cycle in simulated time against the kinematic LWA4D (port/sim), at
+// 1 kHz, as fast as the machine runs. Prints a tracking summary and,
 // with --out, writes CSV files and gnuplot PNG plots.
 
 #include <algorithm>
@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <iterator>
 #include <memory>
 #include <string>
 #include <vector>
@@ -16,49 +17,70 @@
 #include "spb/lwa4d.hpp"
 #include "spb/port/sim/kinematic_arm.hpp"
 #include "spb/tasks.hpp"
+#include "spb/tracking_cycle.hpp"
 #include "spb/trajectory.hpp"
-#include "spb/workspace_controller.hpp"
 
 namespace spb::app {
 namespace {
 
 constexpr double kPeriod = 0.001;
 constexpr long long kPeriodNs = 1'000'000;
-using Controller = WorkspaceController<kLwa4dDofs, double>;
+using Cycle = TrackingCycle<kLwa4dDofs, double>;
 
-constexpr const char* kSimHelp = R"(usage: spb sim (WAYPOINTS.csv | --task NAME) [--duration S] [--out DIR]
-               [--lag TAU] [--noise SIGMA] [--seed N]
+constexpr const char* kSimHelp = R"(usage: spb sim (WAYPOINTS.csv | --task NAME) [--duration S] [--speed F]
+               [--events LIST] [--out DIR] [--lag TAU] [--noise SIGMA] [--seed N]
 
-Runs the closed loop at 1 kHz of simulated time: the spherical parabolic blend trajectory
-through the waypoints is the reference of the damped least-squares workspace controller
-(k_x = 20 /s, k_phi = 0.5 /s, s_min = 0.01), whose joint velocities drive a kinematic Schunk
-LWA4D. The arm starts at rest with its flange on the first waypoint (a configuration found by
-the same controller from the nominal one). Waypoints are flange poses in the arm's base frame.
+Runs the tracking cycle (spb/tracking_cycle.hpp) at 1 kHz of simulated time against a
+kinematic Schunk LWA4D: the spherical parabolic blend trajectory through the waypoints is the
+reference of the damped least-squares workspace controller (k_x = 20 /s, k_phi = 0.5 /s,
+s_min = 0.01). Joint limits are kept by slowing the trajectory clock along the path (speed
+factor sigma), never by leaving it; every joint command is bounded in velocity, acceleration
+(2.79, 2.79, 2.65, 2.65, 2.79, 8.73, 8.73 rad/s^2) and jerk (acceleration / 0.05 s), and
+brakes ahead of position limits. The arm starts at rest with its flange on the first waypoint
+(a configuration found by the same controller from the nominal one). Waypoints are flange
+poses in the arm's base frame.
 
 Input: a waypoint CSV (see spb plan --help; at most 64 waypoints) or a built-in task:
 screw, fig5.
 
 Options:
-  --duration S  simulated time from the first waypoint (default: last waypoint + 0.5 s)
+  --duration S  simulated time from the first waypoint after which the run stops on the path
+                (default: when the trajectory has been followed to its end)
+  --speed F     operator speed factor in [0, 1] (default 1)
+  --events LIST operator commands at simulated times (s from the start), comma-separated:
+                T:pause, T:resume, T:speed F, T:stop   e.g. "3:pause,4:resume,6:speed 0.5"
   --out DIR     write DIR/trajectory.csv (reference and actual pose and twist per cycle),
-                DIR/joints.csv (joint positions and velocities) and PNG plots (gnuplot)
+                DIR/joints.csv (joint positions, velocity and acceleration commands, speed
+                factor) and PNG plots (gnuplot)
   --lag TAU     first-order velocity lag of the simulated drives (s, default 0)
   --noise SIGMA joint position measurement noise (rad, default 0)
   --seed N      noise seed (default 1)
 
-Prints: max and RMS position and orientation tracking error, the largest joint velocity
-relative to its limit, the cycles where a limit was active, whether a joint passed its
-position limit, and the per-cycle compute time (trajectory sample + control step).
+Prints: how the run ended, how long it took against the planned duration, the smallest speed
+factor and which joint limited it, max and RMS position and orientation tracking error, the
+largest joint velocity, acceleration and jerk relative to their limits, whether a joint passed
+its position limit, and the per-cycle compute time of the tracking cycle.
 
-Exit status: 0 success, 2 invalid input or usage, 1 runtime failure (a controller error or an
-output file that cannot be written).
+Exit status: 0 the run ended on the path (completed or stopped by an event), 1 it stopped for
+another reason (out of reach, position limit, a fault) or a runtime failure (an output file that
+cannot be written), 2 invalid input or usage.
 )";
+
+constexpr double kMaxSimulatedTime = 24.0 * 3600.0;  // s, the longest run spb sim accepts
+
+struct SimEvent {
+  double time = 0.0;
+  OperatorCommand command = OperatorCommand::None;
+  double speed = 1.0;
+};
 
 struct SimOptions {
   std::string input;
   std::string task;
   std::string out;
   double duration = -1.0;
+  double speed = 1.0;
+  std::vector<SimEvent> events;
   port::sim::KinematicArmConfig arm;
 };
 
@@ -66,6 +88,37 @@ bool parse_number(const char* text, double& value) {
   char* end = nullptr;
   value = std::strtod(text, &end);
   return end != text && *end == '\0' && std::isfinite(value);
+}
+
+// "T:pause,T:resume,T:speed F,T:stop" in time order. Returns false with `bad` set to the item.
+bool parse_events(const std::string& list, std::vector<SimEvent>& events, std::string& bad) {
+  std::size_t begin = 0;
+  while (begin <= list.size()) {
+    const std::size_t comma = std::min(list.find(',', begin), list.size());
+    bad = list.substr(begin, comma - begin);
+    const std::size_t colon = bad.find(':');
+    if (colon == std::string::npos) return false;
+    SimEvent e;
+    const std::string when = bad.substr(0, colon);
+    const std::string what = bad.substr(colon + 1);
+    if (!parse_number(when.c_str(), e.time) || e.time < 0.0 || e.time > kMaxSimulatedTime) return false;
+    if (what == "pause") {
+      e.command = OperatorCommand::Pause;
+    } else if (what == "resume") {
+      e.command = OperatorCommand::Resume;
+    } else if (what == "stop") {
+      e.command = OperatorCommand::Stop;
+    } else if (what.rfind("speed ", 0) == 0 && parse_number(what.c_str() + 6, e.speed) && e.speed >= 0.0 &&
+               e.speed <= 1.0) {
+      e.command = OperatorCommand::Speed;
+    } else {
+      return false;
+    }
+    if (!events.empty() && e.time < events.back().time) return false;
+    events.push_back(e);
+    begin = comma + 1;
+  }
+  return true;
 }
 
 // Returns -1 to continue, or the exit status.
@@ -80,9 +133,28 @@ int parse_options(int argc, char** argv, SimOptions& opt) {
     }
     if ((a == "--task" || a == "--out") && has_value) {
       (a == "--task" ? opt.task : opt.out) = argv[++i];
+    } else if (a == "--events" && has_value) {
+      std::string bad;
+      if (!parse_events(argv[++i], opt.events, bad)) {
+        std::fprintf(stderr,
+                     "spb sim: --events: '%s' is not T:pause, T:resume, T:stop or T:speed F (T in s, in time order, "
+                     "F in [0, 1])\n", bad.c_str());
+        return 2;
+      }
+    } else if (a == "--speed" && has_value) {
+      if (!parse_number(argv[++i], number) || number < 0.0 || number > 1.0) {
+        std::fprintf(stderr, "spb sim: --speed needs a factor from 0 to 1, got '%s'\n", argv[i]);
+        return 2;
+      }
+      opt.speed = number;
     } else if ((a == "--duration" || a == "--lag" || a == "--noise" || a == "--seed") && has_value) {
       if (!parse_number(argv[++i], number) || number < 0.0 || (a == "--duration" && number == 0.0)) {
         std::fprintf(stderr, "spb sim: %s needs a positive number, got '%s'\n", a.c_str(), argv[i]);
+        return 2;
+      }
+      if (a == "--duration" && number > kMaxSimulatedTime) {
+        std::fprintf(stderr, "spb sim: --duration %s s is longer than the %.0f s spb sim simulates\n", argv[i],
+                     kMaxSimulatedTime);
         return 2;
       }
       if (a == "--duration") opt.duration = number;
@@ -114,8 +186,12 @@ struct Record {
   double orientation_error;
   Lwa4dVector phi;
   Lwa4dVector dphi;
-  bool velocity_scaled;
-  bool position_limited;
+  Lwa4dVector ddphi;
+  double tau;
+  double sigma;
+  SpeedLimit limit;
+  int limiting_joint;
+  TrackingState state;
 };
 
 struct Summary {
@@ -125,8 +201,14 @@ struct Summary {
   double sum_orientation2 = 0.0;
   double max_velocity_ratio = 0.0;
   int max_velocity_joint = 0;
-  long velocity_scaled = 0;
-  long position_limited = 0;
+  double max_acceleration_ratio = 0.0;
+  int max_acceleration_joint = 0;
+  double max_jerk_ratio = 0.0;
+  int max_jerk_joint = 0;
+  double min_sigma = 1.0;
+  double min_sigma_time = 0.0;
+  long limited_cycles = 0;
+  long limited_by[kLwa4dDofs] = {};
   long damped = 0;
   int joint_past_limit = -1;
   double worst_excursion = 0.0;
@@ -150,7 +232,7 @@ bool write_csv(const std::string& dir, const std::vector<Record>& records) {
                "ref_wz,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,position_error,orientation_error\n",
                traj);
     std::fputs("t,phi1,phi2,phi3,phi4,phi5,phi6,phi7,dphi1,dphi2,dphi3,dphi4,dphi5,dphi6,dphi7,"
-               "velocity_scaled,position_limited\n",
+               "ddphi1,ddphi2,ddphi3,ddphi4,ddphi5,ddphi6,ddphi7,tau,sigma,limit,limiting_joint,state\n",
                joints);
     for (const Record& r : records) {
       std::fprintf(traj, "%.6f", r.t);
@@ -165,7 +247,9 @@ bool write_csv(const std::string& dir, const std::vector<Record>& records) {
       std::fprintf(joints, "%.6f", r.t);
       for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(joints, ",%.12g", r.phi(i));
       for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(joints, ",%.12g", r.dphi(i));
-      std::fprintf(joints, ",%d,%d\n", r.velocity_scaled ? 1 : 0, r.position_limited ? 1 : 0);
+      for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(joints, ",%.12g", r.ddphi(i));
+      std::fprintf(joints, ",%.9f,%.9f,%d,%d,%d\n", r.tau, r.sigma, static_cast<int>(r.limit), r.limiting_joint + 1,
+                   static_cast<int>(r.state));
     }
     ok = std::ferror(traj) == 0 && std::ferror(joints) == 0;
   }
@@ -185,7 +269,7 @@ std::string shell_quote(const std::string& s) {
 std::vector<std::string> write_plots(const std::string& dir, const std::string& title) {
   const std::vector<std::string> pngs = {"orientation.png",      "translation.png",     "angular_velocity.png",
                                          "linear_velocity.png",  "joint_positions.png", "joint_velocities.png",
-                                         "tracking_error.png"};
+                                         "tracking_error.png",   "speed_factor.png"};
   const std::string script = dir + "/plots.gp";
   std::FILE* gp = std::fopen(script.c_str(), "w");
   if (gp == nullptr) return {};
@@ -235,6 +319,13 @@ std::vector<std::string> write_plots(const std::string& dir, const std::string& 
                "plot traj u 1:($28*1000) w l lw 2 axes x1y1 t 'position |x - x_r| (mm)', "
                "traj u 1:($29*1000) w l lw 2 axes x1y2 t 'orientation angle (mrad)'\n",
                title.c_str());
+  std::fprintf(gp,
+               "set output 'speed_factor.png'\nset title '%s: speed factor sigma and the joint that limits it'\n"
+               "set ylabel 'sigma'\nset y2label 'limiting joint (0: none)'\nset yrange [0:1.05]\n"
+               "set y2range [0:8]\nset ytics nomirror\nset y2tics 1\n"
+               "plot joints u 1:24 w l lw 2 axes x1y1 t 'sigma = d(tau)/dt', "
+               "joints u 1:26 w p pt 7 ps 0.3 axes x1y2 t 'limiting joint'\n",
+               title.c_str());
   std::fclose(gp);
   const std::string command = "cd " + shell_quote(dir) + " && gnuplot plots.gp >/dev/null 2>&1";
   if (std::system(command.c_str()) != 0) return {};
@@ -258,9 +349,9 @@ int sim_main(int argc, char** argv) {
   StartConfiguration start;
   if (const int status = start_configuration_of("sim", *trajectory, start); status >= 0) return status;
 
-  Controller controller(chain);
-  if (const Status s = controller.configure({}, limits, nominal); !s.ok()) {
-    std::fprintf(stderr, "spb sim: controller configuration: %s\n", to_string(s.error()));
+  auto cycle = std::make_unique<Cycle>(chain);
+  if (const Status s = cycle->configure({}, {}, limits, nominal); !s.ok()) {
+    std::fprintf(stderr, "spb sim: tracking cycle configuration: %s\n", to_string(s.error()));
     return 1;
   }
   port::sim::KinematicArm arm(start.phi);
@@ -269,34 +360,53 @@ int sim_main(int argc, char** argv) {
     return 2;
   }
   if (const Status s = arm.enable(); !s.ok()) return 1;
+  if (const Status s = cycle->start(*trajectory, opt.speed); !s.ok()) {
+    std::fprintf(stderr, "spb sim: tracking cycle start: %s\n", to_string(s.error()));
+    return 1;
+  }
 
   const double t0 = trajectory->start_time();
-  const double duration = opt.duration > 0.0 ? opt.duration : trajectory->end_time() - t0 + 0.5;
-  const auto cycles = static_cast<long>(std::floor(duration / kPeriod + 1e-9)) + 1;
+  const double planned = trajectory->end_time() - t0;
+  // Without --duration the run ends when the clock has reached the trajectory's end; either
+  // way it is bounded, so that a run held by a pause or a limit still terminates.
+  const double stop_after = opt.duration > 0.0 ? opt.duration : kMaxSimulatedTime;
+  const auto max_cycles = static_cast<long>(std::min(kMaxSimulatedTime, stop_after + 60.0) / kPeriod);
   std::vector<Record> records;
-  records.reserve(static_cast<std::size_t>(cycles));
   Summary sum;
-  sum.compute_us.reserve(static_cast<std::size_t>(cycles));
-  TrajectoryCursor cursor;
-  Controller::Command cmd;
-
-  for (long k = 0; k < cycles; ++k) {
-    const double t = t0 + static_cast<double>(k) * kPeriod;
+  Cycle::Output out;
+  Cycle::Input in;
+  std::size_t next_event = 0;
+  double finished_at = -1.0;
+  Lwa4dVector last_acceleration = Lwa4dVector::Zero();
+  long k = 0;
+  for (; k < max_cycles; ++k) {
+    const double t = static_cast<double>(k) * kPeriod;
     if (const Status s = arm.update(hal::Nanoseconds(k * kPeriodNs)); !s.ok()) {
-      std::fprintf(stderr, "spb sim: arm update at t = %.3f s: %s\n", t, to_string(s.error()));
+      std::fprintf(stderr, "spb sim: arm update at t = %.3f s: %s\n", t0 + t, to_string(s.error()));
       return 1;
     }
     const auto m = arm.read();
-    const auto tic = std::chrono::steady_clock::now();
-    const Sample<double> ref = trajectory->evaluate<Eval::Velocity>(t, cursor);
-    const Status s = controller.step(ref, m.position, cmd);
-    const auto toc = std::chrono::steady_clock::now();
-    if (!s.ok()) {
-      std::fprintf(stderr, "spb sim: control step at t = %.3f s: %s\n", t, to_string(s.error()));
-      return 1;
+    in.position = m.position;
+    in.valid = m.valid;
+    in.stamp = m.stamp;
+    in.cycle = static_cast<std::uint64_t>(k);
+    in.command = OperatorCommand::None;
+    if (next_event < opt.events.size() && opt.events[next_event].time <= t + 1e-9) {
+      in.command = opt.events[next_event].command;
+      in.speed = opt.events[next_event].speed;
+      ++next_event;
     }
-    if (const Status c = arm.command_velocity(cmd.velocity); !c.ok()) {
-      std::fprintf(stderr, "spb sim: command at t = %.3f s: %s\n", t, to_string(c.error()));
+    if ((opt.duration > 0.0 && t >= opt.duration - 1e-9) || (opt.duration <= 0.0 && finished_at >= 0.0)) {
+      cycle->request_stop(StopReason::Completed);
+    }
+    const auto tic = std::chrono::steady_clock::now();
+    cycle->update(in, out);
+    const auto toc = std::chrono::steady_clock::now();
+    if (out.finished && finished_at < 0.0) finished_at = t;
+    if (out.disable) {
+      arm.disable();
+    } else if (const Status c = arm.command_velocity(out.velocity); !c.ok()) {
+      std::fprintf(stderr, "spb sim: command at t = %.3f s: %s\n", t0 + t, to_string(c.error()));
       return 1;
     }
     sum.compute_us.push_back(std::chrono::duration<double, std::micro>(toc - tic).count());
@@ -304,20 +414,26 @@ int sim_main(int argc, char** argv) {
     const Lwa4dVector& phi = arm.true_position();
     const Pose<double> actual = chain.forward_kinematics(phi);
     const Eigen::Matrix<double, 6, 1> twist = chain.jacobian(phi) * arm.true_velocity();
-    const double pe = (actual.x - ref.x).norm();
-    const double oe = rotation_vector<double>(actual.q * ref.q.conjugate()).norm();
-    records.push_back({t, ref, actual, twist.head<3>(), twist.tail<3>(), pe, oe, phi, cmd.velocity,
-                       cmd.velocity_scaled, cmd.position_limited});
+    const double pe = (actual.x - out.reference.x).norm();
+    const double oe = rotation_vector<double>(actual.q * out.reference.q.conjugate()).norm();
+    records.push_back({t0 + t, out.reference, actual, twist.head<3>(), twist.tail<3>(), pe, oe, phi, out.velocity,
+                       out.acceleration, out.clock_time, out.sigma, out.limit, out.limiting_joint, out.state});
 
     sum.max_position = std::max(sum.max_position, pe);
     sum.max_orientation = std::max(sum.max_orientation, oe);
     sum.sum_position2 += pe * pe;
     sum.sum_orientation2 += oe * oe;
     for (int i = 0; i < kLwa4dDofs; ++i) {
-      const double ratio = std::abs(cmd.velocity(i)) / limits.velocity(i);
-      if (ratio > sum.max_velocity_ratio) {
-        sum.max_velocity_ratio = ratio;
-        sum.max_velocity_joint = i;
+      const double ratios[3] = {std::abs(out.velocity(i)) / limits.velocity(i),
+                                std::abs(out.acceleration(i)) / limits.acceleration(i),
+                                k == 0 ? 0.0 : std::abs(out.acceleration(i) - last_acceleration(i)) / kPeriod / limits.jerk(i)};
+      double* best[3] = {&sum.max_velocity_ratio, &sum.max_acceleration_ratio, &sum.max_jerk_ratio};
+      int* joint[3] = {&sum.max_velocity_joint, &sum.max_acceleration_joint, &sum.max_jerk_joint};
+      for (int r = 0; r < 3; ++r) {
+        if (ratios[r] > *best[r]) {
+          *best[r] = ratios[r];
+          *joint[r] = i;
+        }
       }
       const double excursion = std::max(phi(i) - limits.upper(i), limits.lower(i) - phi(i));
       if (excursion > 0.0 && excursion > sum.worst_excursion) {
@@ -325,32 +441,69 @@ int sim_main(int argc, char** argv) {
         sum.joint_past_limit = i;
       }
     }
-    sum.velocity_scaled += cmd.velocity_scaled ? 1 : 0;
-    sum.position_limited += cmd.position_limited ? 1 : 0;
-    sum.damped += cmd.damped ? 1 : 0;
+    last_acceleration = out.acceleration;
+    if (out.state == TrackingState::Running && out.sigma < sum.min_sigma && out.clock_time > t0 &&
+        out.clock_time < trajectory->end_time()) {
+      sum.min_sigma = out.sigma;
+      sum.min_sigma_time = t0 + t;
+    }
+    if (out.limit != SpeedLimit::None && out.limiting_joint >= 0) {
+      ++sum.limited_cycles;
+      ++sum.limited_by[out.limiting_joint];
+    }
+    sum.damped += out.damped ? 1 : 0;
+    if (out.disable) break;
   }
+  const long cycles = std::min(k + 1, max_cycles);
+  const bool on_path = cycle->reason() == StopReason::Completed || cycle->reason() == StopReason::Request;
 
   const double n = static_cast<double>(cycles);
   const std::string name = opt.task.empty() ? opt.input : "task " + opt.task;
   std::printf("spb sim: %s, %d waypoints, %.3f s at 1 kHz (%ld cycles), kinematic LWA4D%s\n", name.c_str(),
-              trajectory->size(), duration, cycles,
+              trajectory->size(), static_cast<double>(cycles) * kPeriod, cycles,
               opt.arm.velocity_lag > 0.0 || opt.arm.position_noise > 0.0 ? " with lag/noise" : "");
   std::printf("  start configuration  found in %.3f s simulated (residual %.2g m, %.2g rad)\n",
               start.settle_time, start.position_error, start.orientation_error);
+  std::printf("  ended                %s", out.disable ? to_string(cycle->reason()) : "NOT stopped (cycle limit)");
+  if (cycle->reason() == StopReason::OutOfReach) std::printf(" (waypoint %d)", out.reason_index + 1);
+  if (cycle->reason() == StopReason::PositionLimit) std::printf(" (joint %d)", out.reason_index + 1);
+  std::printf(" at t = %.3f s, trajectory time %.3f of %.3f s\n", t0 + static_cast<double>(cycles - 1) * kPeriod,
+              out.clock_time, trajectory->end_time());
+  if (finished_at >= 0.0) {
+    std::printf("  duration             %.3f s to the end of the trajectory, planned %.3f s (%+.1f %%)\n", finished_at,
+                planned, planned > 0.0 ? (finished_at / planned - 1.0) * 100.0 : 0.0);
+  } else {
+    std::printf("  duration             the end of the trajectory was not reached\n");
+  }
+  if (sum.limited_cycles > 0) {
+    const long* most = std::max_element(std::begin(sum.limited_by), std::end(sum.limited_by));
+    std::printf("  speed factor         min %.3f at t = %.3f s; held below %.3f by joint limits for %ld cycles, "
+                "most by joint %d (%ld cycles)\n",
+                sum.min_sigma, sum.min_sigma_time, opt.speed, sum.limited_cycles,
+                static_cast<int>(most - std::begin(sum.limited_by)) + 1, *most);
+  } else {
+    std::printf("  speed factor         never limited by the joints (operator speed %.3f)\n", opt.speed);
+  }
   std::printf("  position error       max %.3g m   rms %.3g m\n", sum.max_position, std::sqrt(sum.sum_position2 / n));
   std::printf("  orientation error    max %.3g rad   rms %.3g rad\n", sum.max_orientation,
               std::sqrt(sum.sum_orientation2 / n));
   std::printf("  joint velocity       max %.3f of its limit (joint %d: %.3f of %.3f rad/s)\n", sum.max_velocity_ratio,
               sum.max_velocity_joint + 1, sum.max_velocity_ratio * limits.velocity(sum.max_velocity_joint),
               limits.velocity(sum.max_velocity_joint));
-  std::printf("  limits               velocity-scaled %ld cycles, position-limited %ld cycles, damped %ld cycles\n",
-              sum.velocity_scaled, sum.position_limited, sum.damped);
+  std::printf("  joint acceleration   max %.3f of its limit (joint %d: %.3f of %.3f rad/s^2)\n",
+              sum.max_acceleration_ratio, sum.max_acceleration_joint + 1,
+              sum.max_acceleration_ratio * limits.acceleration(sum.max_acceleration_joint),
+              limits.acceleration(sum.max_acceleration_joint));
+  std::printf("  joint jerk           max %.3f of its limit (joint %d: %.1f of %.1f rad/s^3)\n", sum.max_jerk_ratio,
+              sum.max_jerk_joint + 1, sum.max_jerk_ratio * limits.jerk(sum.max_jerk_joint),
+              limits.jerk(sum.max_jerk_joint));
+  std::printf("  singularity          damped %ld cycles\n", sum.damped);
   if (sum.joint_past_limit >= 0) {
     std::printf("  joint limits         CROSSED: joint %d by %.3g rad\n", sum.joint_past_limit + 1, sum.worst_excursion);
   } else {
     std::printf("  joint limits         none crossed\n");
   }
-  std::printf("  compute per cycle    median %.2f us   p99 %.2f us   max %.2f us (trajectory sample + control step)\n",
+  std::printf("  compute per cycle    median %.2f us   p99 %.2f us   max %.2f us (tracking cycle)\n",
               percentile(sum.compute_us, 0.5), percentile(sum.compute_us, 0.99),
               *std::max_element(sum.compute_us.begin(), sum.compute_us.end()));
 
@@ -371,7 +524,7 @@ int sim_main(int argc, char** argv) {
       for (const std::string& p : pngs) std::printf("  plot                 %s/%s\n", opt.out.c_str(), p.c_str());
     }
   }
-  return 0;
+  return on_path && out.disable ? 0 : 1;
 }
 
 }  // namespace spb::app

@@ -54,13 +54,13 @@ TEST(RunSmoke, TwoSecondsAtOneKilohertzCompleteWithFullTelemetry) {
   const std::string csv = spb::test::read_file(log);
   ASSERT_EQ(line_count(csv), cycles + 1) << "header + one line per executed cycle";
   EXPECT_EQ(csv.rfind("cycle,t,jitter_us", 0), 0U);
-  // The last line is the disabled state (2) with a zero command.
+  // The last line is the stopped state (TrackingState::Stopped, 3).
   const auto last = csv.rfind('\n', csv.size() - 2);
   const std::string tail = csv.substr(last + 1);
   int field = 0;
   std::size_t pos = 0;
   for (; field < 4; ++field) pos = tail.find(',', pos) + 1;
-  EXPECT_EQ(tail[pos], '2') << tail;
+  EXPECT_EQ(tail[pos], '3') << tail;
   // Progress line only on a terminal: never when piped.
   EXPECT_EQ(r.out.find('\r'), std::string::npos);
 }
@@ -98,6 +98,74 @@ TEST(RunSmoke, SigtermEntersTheSafeStopAndExitsCleanly) {
   EXPECT_EQ(line_count(spb::test::read_file(log)), cycles + 1);
 }
 
+// Forks `spb run ARGS` with stdout to `out`; returns the child's pid.
+pid_t start_run(const std::string& args, const std::string& out) {
+  const pid_t child = fork();
+  if (child == 0) {
+    std::FILE* f = std::freopen(out.c_str(), "w", stdout);
+    (void)f;
+    const std::string command = "exec " + spb_program() + " run " + args;
+    execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  return child;
+}
+
+TEST(RunSmoke, AHalfSecondStallEndsInTheSafeStopWithItsReason) {
+  const std::string dir = spb::test::scratch_dir("run_stall");
+  const std::string log = dir + "/run.csv";
+  const std::string out = dir + "/out.txt";
+  const pid_t child = start_run("--task screw --drives sim --duration 30 --log '" + log + "' < /dev/null", out);
+  ASSERT_GT(child, 0);
+  for (int i = 0; i < 600 && line_count(spb::test::read_file(log)) <= 1500; ++i) usleep(50 * 1000);
+  ASSERT_EQ(kill(child, SIGSTOP), 0);
+  usleep(500 * 1000);
+  ASSERT_EQ(kill(child, SIGCONT), 0);
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 1) << "a stall is a fault";
+  const std::string text = spb::test::read_file(out);
+  EXPECT_NE(text.find("ended: late cycle"), std::string::npos) << text;
+  EXPECT_NE(text.find("drives disabled"), std::string::npos) << text;
+  // The reference (trajectory clock, column tau) never jumps: at most one period per cycle.
+  const std::vector<std::string> rows = spb::test::lines(spb::test::read_file(log));
+  double last_tau = -1.0;
+  double worst = 0.0;
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    const std::vector<double> v = spb::test::numbers(rows[i]);
+    ASSERT_GE(v.size(), 31U);
+    if (last_tau >= 0.0) worst = std::max(worst, v[28] - last_tau);
+    last_tau = v[28];
+  }
+  EXPECT_LE(worst, 0.001 + 1e-9);
+}
+
+TEST(RunSmoke, OperatorCommandsOnStandardInputPauseResumeAndStop) {
+  const std::string dir = spb::test::scratch_dir("run_stdin");
+  const std::string log = dir + "/run.csv";
+  // Commands once the loop has run for a second (start-up first finds the start configuration).
+  const std::string wait = "while [ \"$(wc -l < '" + log + "' 2>/dev/null || echo 0)\" -lt 1000 ]; do sleep 0.05; done";
+  const auto r = run_command("(" + wait + "; echo pause; sleep 1; echo 'speed 0.5'; echo resume; sleep 1; echo nonsense; "
+                             "echo stop) | " + spb_program() + " run --task screw --drives sim --duration 30 --log '" +
+                             log + "'");
+  EXPECT_EQ(r.exit_status, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("ended: stop requested at cycle "), std::string::npos) << r.out;
+  EXPECT_NE(r.err.find("spb run: unknown command"), std::string::npos) << r.err;
+  // Paused: state 1 with sigma 0 for a while; the stop ends well before 30 s.
+  int paused_at_rest = 0;
+  double max_sigma_after_resume = 0.0;
+  for (const std::string& row : spb::test::lines(spb::test::read_file(log))) {
+    const std::vector<double> v = spb::test::numbers(row);
+    if (v.size() < 31U) continue;
+    if (v[4] == 1.0 && v[29] == 0.0) ++paused_at_rest;
+    if (paused_at_rest > 0 && v[4] == 0.0) max_sigma_after_resume = std::max(max_sigma_after_resume, v[29]);
+  }
+  EXPECT_GT(paused_at_rest, 100);
+  EXPECT_LE(max_sigma_after_resume, 0.5 + 1e-9) << "speed 0.5 caps sigma after the resume";
+  EXPECT_LT(number_after(r.out, "ended: stop requested at cycle "), 10000U) << r.out;
+}
+
 TEST(RunSmoke, UsageErrorsExitTwoWithOneLine) {
   for (const char* args : {" run --task screw", " run --task screw --drives warp", " run --drives sim",
                            " run --task screw --drives sim --duration -1", " run --task screw --drives canopen",
@@ -105,7 +173,8 @@ TEST(RunSmoke, UsageErrorsExitTwoWithOneLine) {
                            " run --task screw --drives canopen --iface vcan0 --mode cst",
                            " run --task screw --drives canopen --iface vcan0 --exchange-ms 0",
                            " run --task screw --drives canopen --iface vcan0 --stale-exchanges 0",
-                           " run --task screw --drives canopen --iface vcan0 --first-node 122"}) {
+                           " run --task screw --drives canopen --iface vcan0 --first-node 122",
+                           " run --task screw --drives sim --speed 2", " run --task screw --drives sim --late-cycles 0"}) {
     const auto r = run_command(spb_program() + args);
     EXPECT_EQ(r.exit_status, 2) << args;
     EXPECT_EQ(line_count(r.err), 1U) << args << ": " << r.err;

@@ -19,10 +19,11 @@ set(check ${CMAKE_CURRENT_SOURCE_DIR}/firmware_check.cmake)
 # Budgets an image must fit (bytes): code = text + data, RAM = data + bss (stack included).
 set(SPB_FIRMWARE_CODE_BUDGET 262144)
 set(SPB_FIRMWARE_RAM_BUDGET 262144)
-# Instructions per control step (trajectory sample + FK + Jacobian + pseudo-inverse +
-# null-space) allowed on each board, per scalar; the issue's target is the M7 double one.
+# Instructions per tracking cycle (TrackingCycle::update: clock, sample, FK, Jacobian,
+# pseudo-inverse, null space, governor with look-ahead, filter) allowed on each board, per
+# scalar; the M7 double figure is the one the README quotes.
 set(limits_m4f "float=60000")
-set(limits_m7 "double=40000" "float=60000")
+set(limits_m7 "double=20000" "float=60000")
 
 foreach(cpu m4f m7)
   if(cpu STREQUAL "m4f")

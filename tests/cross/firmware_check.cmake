@@ -3,7 +3,7 @@
 #   run           run IMAGE on qemu-system-arm -M MACHINE with semihosting under
 #                 -icount shift=0,align=off,sleep=off (one instruction = 1 ns of virtual
 #                 time, so SysTick time in ns is an instruction count); pass = exit status 0.
-#                 INSTRUCTION_LIMITS (scalar=max;...) checks the image's "control_step
+#                 INSTRUCTION_LIMITS (scalar=max;...) checks the image's "tracking_cycle
 #                 <scalar> mean_ns=" lines against those limits
 #   symbols       fail if an image in IMAGES defines a heap or exception symbol (nm)
 #   symbols_fail  build TARGET, then expect the symbols check on IMAGES to fail
@@ -88,13 +88,13 @@ elseif(MODE STREQUAL "run")
     string(REPLACE "=" ";" pair "${limit}")
     list(GET pair 0 scalar)
     list(GET pair 1 max)
-    if(NOT "${out}${err}" MATCHES "control_step ${scalar} mean_ns=([0-9]+)")
-      message(FATAL_ERROR "firmware_check: no control_step ${scalar} figure in the output")
+    if(NOT "${out}${err}" MATCHES "tracking_cycle ${scalar} mean_ns=([0-9]+)")
+      message(FATAL_ERROR "firmware_check: no tracking_cycle ${scalar} figure in the output")
     endif()
     set(instructions ${CMAKE_MATCH_1})
-    message("instructions per control step, ${MACHINE} ${scalar}: ${instructions} (limit ${max})")
+    message("instructions per tracking cycle, ${MACHINE} ${scalar}: ${instructions} (limit ${max})")
     if(instructions GREATER max)
-      message(FATAL_ERROR "firmware_check: ${scalar} control step ${instructions} > ${max} instructions")
+      message(FATAL_ERROR "firmware_check: ${scalar} tracking cycle ${instructions} > ${max} instructions")
     endif()
   endforeach()
 

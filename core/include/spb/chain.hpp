@@ -15,6 +15,8 @@
 #include <cmath>
 #include <cstddef>
 
+#include "spb/joint_limits.hpp"
+
 namespace spb {
 
 /// Standard DH parameters of one revolute joint: a and d in m, alpha and offset in rad.
@@ -42,16 +44,6 @@ template <class Scalar>
 struct Frame {
   Eigen::Matrix<Scalar, 3, 3> rotation = Eigen::Matrix<Scalar, 3, 3>::Identity();
   Eigen::Matrix<Scalar, 3, 1> translation = Eigen::Matrix<Scalar, 3, 1>::Zero();
-};
-
-/// Position (rad) and velocity (rad/s) limits of each joint. Invariant: lower < upper,
-/// velocity > 0 (checked by WorkspaceController::configure).
-template <int Dofs, class Scalar>
-struct JointLimits {
-  using Vector = Eigen::Matrix<Scalar, Dofs, 1>;
-  Vector lower = Vector::Constant(Scalar(-3));
-  Vector upper = Vector::Constant(Scalar(3));
-  Vector velocity = Vector::Constant(Scalar(1));
 };
 
 /// A serial chain of Dofs revolute joints (standard DH, see the file comment) with a fixed

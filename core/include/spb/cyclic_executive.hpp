@@ -26,7 +26,7 @@
 
 #include "spb/latency_stats.hpp"
 #include "spb/result.hpp"
-#include "spb/safe_stop.hpp"
+#include "spb/stop_reason.hpp"
 
 namespace spb {
 

@@ -38,8 +38,15 @@ template <class Scalar = double>
 /// Safety margin (rad) subtracted from each hard position limit, as in the ROS description.
 inline constexpr double kLwa4dLimitMargin = 0.02;
 
+/// Time the jerk limit of lwa4d_limits() takes to build up each joint's full acceleration (s):
+/// spb's stated default, not a Schunk figure (the PRL+ datasheets give no jerk limit).
+inline constexpr double kLwa4dJerkTime = 0.05;
+
 /// LWA4D joint limits: position +-(3.14, 2.14, 3.14, 2.18, 3.14, 2.09, 2.96) rad minus
-/// kLwa4dLimitMargin, velocity (0.436, 0.436, 0.419, 0.419, 0.436, 1.257, 1.257) rad/s.
+/// kLwa4dLimitMargin, velocity (0.436, 0.436, 0.419, 0.419, 0.436, 1.257, 1.257) rad/s,
+/// acceleration (2.79, 2.79, 2.65, 2.65, 2.79, 8.73, 8.73) rad/s^2 (Schunk's public ROS
+/// description, ipa320/schunk_robots schunk_lwa4d/config/arm_cartesian_controller.yaml, "taken
+/// from MTS"), jerk = acceleration / kLwa4dJerkTime (55.8 ... 174.6 rad/s^3).
 template <class Scalar = double>
 [[nodiscard]] JointLimits<kLwa4dDofs, Scalar> lwa4d_limits() noexcept {
   JointLimits<kLwa4dDofs, Scalar> l;
@@ -49,6 +56,9 @@ template <class Scalar = double>
   l.lower = -l.upper;
   l.velocity << Scalar(0.436), Scalar(0.436), Scalar(0.419), Scalar(0.419), Scalar(0.436),
       Scalar(1.257), Scalar(1.257);
+  l.acceleration << Scalar(2.79), Scalar(2.79), Scalar(2.65), Scalar(2.65), Scalar(2.79), Scalar(8.73),
+      Scalar(8.73);
+  l.jerk = l.acceleration / static_cast<Scalar>(kLwa4dJerkTime);
   return l;
 }
 

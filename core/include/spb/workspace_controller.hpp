@@ -15,7 +15,8 @@
 // omega - omega_r], so the single gain k_x (1/s) gives the same time constant to the
 // translation and the rotation error.
 //
-// After eq. 34 the command is limited, in this order:
+// After eq. 34 (unless Config::limit_command is false: the tracking cycle, tracking_cycle.hpp,
+// keeps the limits itself by slowing along the path) the command is limited, in this order:
 //  1. velocity: if any |phi_r'_i| > limit_i the whole vector is scaled by one factor in
 //     (0, 1) (direction kept) and Command::velocity_scaled is set;
 //  2. position: each joint's command is clamped so that one period of it cannot carry the
@@ -43,6 +44,7 @@ struct WorkspaceControllerConfig {
   Scalar k_phi = Scalar(0.5);    ///< null-space gain toward the nominal configuration (1/s)
   Scalar s_min = Scalar(0.01);   ///< damping threshold of eq. 32 (the paper's LWA4 value)
   Scalar period = Scalar(0.001); ///< control period (s), used by the position limit
+  bool limit_command = true;     ///< false: return eq. 34 unlimited (the caller limits it)
 };
 
 /// Damped least-squares workspace controller for a Dofs-joint chain (see the file comment).
@@ -80,24 +82,18 @@ class WorkspaceController {
 
   /// Sets gains, joint limits and the null-space target phi0 (rad). Errors: NonFinite,
   /// InvalidArgument (k_x < 0, k_phi < 0, s_min <= 0, period <= 0), InfeasibleLimits
-  /// (lower >= upper or velocity <= 0 for some joint; index = joint). On error the previous
-  /// configuration is kept.
+  /// (JointLimits::validate(); index = joint). On error the previous configuration is kept.
   Status configure(const Config& config, const Limits& limits, const JointVector& nominal) noexcept {
     using std::isfinite;
     if (!isfinite(config.k_x) || !isfinite(config.k_phi) || !isfinite(config.s_min) ||
-        !isfinite(config.period) || !limits.lower.allFinite() || !limits.upper.allFinite() ||
-        !limits.velocity.allFinite() || !nominal.allFinite()) {
+        !isfinite(config.period) || !nominal.allFinite()) {
       return Status(Error::NonFinite);
     }
     if (config.k_x < Scalar(0) || config.k_phi < Scalar(0) || !(config.s_min > Scalar(0)) ||
         !(config.period > Scalar(0))) {
       return Status(Error::InvalidArgument);
     }
-    for (int i = 0; i < Dofs; ++i) {
-      if (!(limits.lower(i) < limits.upper(i)) || !(limits.velocity(i) > Scalar(0))) {
-        return Status(Error::InfeasibleLimits, i);
-      }
-    }
+    if (const Status s = limits.validate(); !s.ok()) return s;
     config_ = config;
     limits_ = limits;
     nominal_ = nominal;
@@ -107,6 +103,8 @@ class WorkspaceController {
   [[nodiscard]] const Config& config() const noexcept { return config_; }
   [[nodiscard]] const Limits& limits() const noexcept { return limits_; }
   [[nodiscard]] const JointVector& nominal() const noexcept { return nominal_; }
+  /// The damped pseudo-inverse J+ (Dofs x 6) of the last successful step().
+  [[nodiscard]] const Eigen::Matrix<Scalar, Dofs, 6>& pseudo_inverse() const noexcept { return pinv_.matrix(); }
 
   /// One control step: reference `ref` (pose, v, omega; world) and measured joint angles
   /// `phi` (rad) give `out` (see Command). Errors: NonFinite (a NaN/inf in ref or phi or in
@@ -141,6 +139,10 @@ class WorkspaceController {
     JointVector cmd = j_plus * (twist - config_.k_x * out.error);
     cmd.noalias() -= config_.k_phi * (dphi - j_plus * (j * dphi));
     if (!cmd.allFinite()) return fail(out, Status(Error::NonFinite));
+    if (!config_.limit_command) {
+      out.velocity = cmd;
+      return Status();
+    }
 
     Scalar scale = Scalar(1);
     for (int i = 0; i < Dofs; ++i) {

@@ -1,13 +1,14 @@
 // Example firmware: the LWA4D follows a spherical parabolic blend trajectory at 1 kHz. The
-// cyclic executive runs on the SysTick clock; each cycle samples the trajectory, runs the
-// workspace controller against an in-image kinematic arm (joint angles integrate the command)
-// and measures the control step in core-clock ticks. The run is done in float and in double;
-// the image's own scalar (SPB_SCALAR) goes first. Prints a summary; exit status 0 when the
-// arm tracked the reference, every cycle ran and nothing failed.
+// cyclic executive runs on the SysTick clock; each cycle is one TrackingCycle::update (trajectory
+// clock, reference, workspace controller, speed governor, jerk-bounded joint command,
+// supervision) against an in-image kinematic arm (joint angles integrate the command), timed in
+// core-clock ticks. The run is done in float and in double; the image's own scalar
+// (SPB_SCALAR) goes first. Prints a summary; exit status 0 when the arm tracked the reference,
+// every cycle ran and nothing failed.
 //
-// Figures: "control_step <scalar> mean_ns=... max_ns=..." in SysTick time. Under QEMU with
+// Figures: "tracking_cycle <scalar> mean_ns=... max_ns=..." in SysTick time. Under QEMU with
 // -icount shift=N,align=off,sleep=off one instruction takes 2^N ns of that time, so
-// instructions per control step = mean_ns / 2^N (tests/cross/run_firmware.cmake does this).
+// instructions per cycle = mean_ns / 2^N (tests/cross/firmware_check.cmake does this).
 
 #include <chrono>
 #include <cmath>
@@ -20,8 +21,8 @@
 #include "spb/port/cortex_m/systick_clock.hpp"
 #include "spb/port/cortex_m/text_line.hpp"
 #include "spb/quaternion.hpp"
+#include "spb/tracking_cycle.hpp"
 #include "spb/trajectory.hpp"
-#include "spb/workspace_controller.hpp"
 
 namespace {
 
@@ -44,13 +45,14 @@ constexpr const char* scalar_name() noexcept {
 template <class Scalar>
 struct Demo {
   using Traj = spb::Trajectory<spb::kDefaultTrajectoryCapacity, Scalar>;
-  using Controller = spb::WorkspaceController<spb::kLwa4dDofs, Scalar>;
-  using JointVector = typename Controller::JointVector;
+  using Cycle = spb::TrackingCycle<spb::kLwa4dDofs, Scalar>;
+  using JointVector = typename Cycle::JointVector;
 
   spb::Chain<spb::kLwa4dDofs, Scalar> chain = spb::lwa4d_chain<Scalar>();
-  Controller controller{chain};
+  Cycle cycle{chain};
   Traj trajectory;
-  spb::TrajectoryCursor cursor;
+  typename Cycle::Input input;
+  typename Cycle::Output output;
   JointVector phi = spb::lwa4d_nominal<Scalar>();  // the in-image arm
   Scalar period = Scalar(0.001);
 
@@ -59,35 +61,39 @@ struct Demo {
   std::uint32_t steps = 0;
   std::uint32_t step_errors = 0;
   std::uint32_t limited_steps = 0;
-  spb::Error first_error = spb::Error::InvalidArgument;
+  spb::StopReason first_reason = spb::StopReason::None;
   double max_position_error = 0.0;
   double max_orientation_error = 0.0;
 };
 
 template <class Scalar>
 void control_task(Demo<Scalar>& demo, spb::CycleContext& cycle) {
-  const Scalar t = static_cast<Scalar>(cycle.cycle()) * demo.period;
-  typename Demo<Scalar>::Controller::Command command;
+  typename Demo<Scalar>::Cycle::Input& in = demo.input;
+  typename Demo<Scalar>::Cycle::Output& out = demo.output;
+  in.position = demo.phi;
+  in.valid = true;
+  in.stamp = cycle.start();
+  in.cycle = cycle.cycle();
+  in.lateness = static_cast<Scalar>(static_cast<double>((cycle.start() - cycle.release()).count()) * 1e-9);
   const std::uint64_t begin = g_clock.core_ticks();
-  const spb::Sample<Scalar> ref = demo.trajectory.template evaluate<spb::Eval::Velocity>(t, demo.cursor);
-  const spb::Status status = demo.controller.step(ref, demo.phi, command);
+  demo.cycle.update(in, out);
   const std::uint64_t ticks = g_clock.core_ticks() - begin;
   demo.step_ticks_total += ticks;
   demo.step_ticks_max = ticks > demo.step_ticks_max ? ticks : demo.step_ticks_max;
   ++demo.steps;
-  if (!status.ok()) {
+  if (out.state == spb::TrackingState::Stopping || out.state == spb::TrackingState::Stopped) {
     if (demo.step_errors++ == 0U) {
-      demo.first_error = status.error();
+      demo.first_reason = out.reason;
     }
-    cycle.request_stop(spb::StopReason::NonFiniteCommand);
+    cycle.request_stop(out.reason);
     return;
   }
-  demo.limited_steps += (command.velocity_scaled || command.position_limited) ? 1U : 0U;
-  const auto pe = static_cast<double>(command.position_error);
-  const auto oe = static_cast<double>(command.orientation_error);
+  demo.limited_steps += (out.limit != spb::SpeedLimit::None || out.filtered_joints != 0U) ? 1U : 0U;
+  const auto pe = static_cast<double>(out.position_error);
+  const auto oe = static_cast<double>(out.orientation_error);
   demo.max_position_error = pe > demo.max_position_error ? pe : demo.max_position_error;
   demo.max_orientation_error = oe > demo.max_orientation_error ? oe : demo.max_orientation_error;
-  demo.phi += command.velocity * demo.period;
+  demo.phi += out.velocity * demo.period;
   cycle.kick_watchdog();
 }
 
@@ -120,7 +126,11 @@ spb::Status plan(Demo<Scalar>& demo) {
       !s.ok()) {
     return s;
   }
-  return demo.controller.configure({}, spb::lwa4d_limits<Scalar>(), spb::lwa4d_nominal<Scalar>());
+  if (const spb::Status s = demo.cycle.configure({}, {}, spb::lwa4d_limits<Scalar>(), spb::lwa4d_nominal<Scalar>());
+      !s.ok()) {
+    return s;
+  }
+  return demo.cycle.start(demo.trajectory);
 }
 
 template <class Scalar>
@@ -161,18 +171,18 @@ bool run_demo() {
                                                 static_cast<double>(demo.steps);
   line.add("lwa4_demo ").add(scalar_name<Scalar>()).add(": cycles=").add_unsigned(report.cycles_run);
   line.add(" stop=").add(spb::to_string(report.reason)).add(" overruns=").add_unsigned(report.overruns);
-  line.add(" step_errors=").add_unsigned(demo.step_errors).add(" limited=").add_unsigned(demo.limited_steps);
+  line.add(" stops=").add_unsigned(demo.step_errors).add(" limited=").add_unsigned(demo.limited_steps);
   line.add(" max_position_error_m=").add_scientific(demo.max_position_error, 3);
   line.add(" max_orientation_error_rad=").add_scientific(demo.max_orientation_error, 3);
   semihost_write(line.add("\n").c_str());
   line.clear();
-  line.add("control_step ").add(scalar_name<Scalar>()).add(" mean_ns=").add_fixed(mean_ns, 1);
+  line.add("tracking_cycle ").add(scalar_name<Scalar>()).add(" mean_ns=").add_fixed(mean_ns, 1);
   line.add(" max_ns=").add_fixed(static_cast<double>(demo.step_ticks_max) * ns_per_tick, 1);
   line.add(" steps=").add_unsigned(demo.steps);
   semihost_write(line.add("\n").c_str());
   if (demo.step_errors != 0U) {
     line.clear();
-    line.add("lwa4_demo: control step failed: ").add(spb::to_string(demo.first_error));
+    line.add("lwa4_demo: the tracking cycle stopped: ").add(spb::to_string(demo.first_reason));
     semihost_write(line.add("\n").c_str());
   }
   return report.reason == spb::StopReason::Completed && report.cycles_run >= kCycles &&
