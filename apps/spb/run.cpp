@@ -81,7 +81,7 @@ the path for 0.2 s, then the drives are disabled; a second signal skips to the j
 stop. The joint-space stop (the last command ramped to zero, then disable) ends a drive fault
 or error, a measurement stale for 5 cycles (canopen: for --stale-exchanges + 1 exchanges), a
 non-finite or failed controller output, a release later than --late-cycles N periods
-(default 3; the reference never jumps ahead), a missed watchdog (10 cycles), or with
+(default 20, for hosts without a real-time kernel; the reference never jumps ahead), a missed watchdog (10 cycles), or with
 --stop-after-overruns N after N consecutive overruns (default: overruns are skipped and
 counted, never caught up in a burst). A tracking error past 5 mm or 0.05 rad (a target out of
 reach, a joint at its limit) stops on the path and says which waypoint or joint.
@@ -96,7 +96,7 @@ Options:
   --cpu N         pin the loop to CPU N
   --log FILE      write one CSV line per cycle (from a non-real-time thread)
   --speed F       initial operator speed factor in [0, 1] (default 1)
-  --late-cycles N a release more than N periods late stops the run (default 3)
+  --late-cycles N a release more than N periods late stops the run (default 20)
 
 Prints at exit: how it ended, cycles, overruns and skipped releases, release jitter and
 execution time (min/p50/p99/max, 1 us bins, exact max), telemetry records written and dropped.
@@ -116,7 +116,7 @@ struct RunOptions {
   int cpu = -1;
   std::uint32_t stop_after_overruns = 0;
   double speed = 1.0;
-  std::uint32_t late_cycles = 3;
+  std::uint32_t late_cycles = 20;
 };
 
 bool parse_number(const char* text, double& value) {

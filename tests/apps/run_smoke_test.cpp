@@ -138,14 +138,15 @@ TEST(RunSmoke, AHalfSecondStallEndsInTheSafeStopWithItsReason) {
     if (last_tau >= 0.0) worst = std::max(worst, v[28] - last_tau);
     last_tau = v[28];
   }
-  EXPECT_LE(worst, 0.001 + 1e-9);
+  EXPECT_LE(worst, 0.001 + 1e-6);  // tau written with 9 significant digits
 }
 
 TEST(RunSmoke, OperatorCommandsOnStandardInputPauseResumeAndStop) {
   const std::string dir = spb::test::scratch_dir("run_stdin");
   const std::string log = dir + "/run.csv";
   // Commands once the loop has run for a second (start-up first finds the start configuration).
-  const std::string wait = "while [ \"$(wc -l < '" + log + "' 2>/dev/null || echo 0)\" -lt 1000 ]; do sleep 0.05; done";
+  const std::string wait = "for i in $(seq 600); do [ \"$(wc -l < '" + log +
+                           "' 2>/dev/null || echo 0)\" -ge 1000 ] && break; sleep 0.05; done";
   const auto r = run_command("(" + wait + "; echo pause; sleep 1; echo 'speed 0.5'; echo resume; sleep 1; echo nonsense; "
                              "echo stop) | " + spb_program() + " run --task screw --drives sim --duration 30 --log '" +
                              log + "'");

@@ -223,13 +223,13 @@ TEST(SimClosedLoop, NearFullReachTracksOrStopsOnThePath) {
 }
 
 TEST(SimClosedLoop, APathThroughAPositionLimitBrakesAheadOfIt) {
-  // The flange turned about its own axis by 1.5 + 1.5 rad from the nominal pose: joint 7 would
+  // The flange turned about its own axis by 2 + 2 rad from the nominal pose: joint 7 would
   // have to pass its 2.94 rad limit.
   const auto chain = spb::lwa4d_chain<double>();
   const spb::Pose<double> p0 = chain.forward_kinematics(spb::lwa4d_nominal<double>());
   std::string csv = "t,tb,x,y,z,qw,qx,qy,qz\n";
   for (int i = 0; i < 3; ++i) {
-    const Eigen::Quaterniond q = Eigen::Quaterniond(Eigen::AngleAxisd(1.6 * i, p0.q * Eigen::Vector3d::UnitZ())) * p0.q;
+    const Eigen::Quaterniond q = Eigen::Quaterniond(Eigen::AngleAxisd(2.0 * i, p0.q * Eigen::Vector3d::UnitZ())) * p0.q;
     char line[256];
     std::snprintf(line, sizeof line, "%d,0.5,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", 8 * i, p0.x.x(), p0.x.y(),
                   p0.x.z(), q.w(), q.x(), q.y(), q.z());

@@ -105,7 +105,7 @@ constexpr const char* to_string(SpeedLimit s) noexcept {
 template <class Scalar>
 struct TrackingCycleConfig {
   Scalar period = Scalar(0.001);          ///< cycle time (s), > 0
-  Scalar velocity_share = Scalar(0.9);    ///< of each joint's velocity limit the path may use, (0, 1]
+  Scalar velocity_share = Scalar(0.8);    ///< of each joint's velocity limit the path may use, (0, 1]
   Scalar acceleration_share = Scalar(0.8);  ///< of each acceleration limit the reference may use, (0, 1]
   Scalar path_share = Scalar(0.6);        ///< of that budget for the path's own acceleration, (0, 1);
                                           ///< the rest is for changing sigma
@@ -119,7 +119,7 @@ struct TrackingCycleConfig {
   Scalar stop_deceleration = Scalar(0);   ///< joint-space stop ramp (rad/s^2); 0: the smallest
                                           ///< acceleration limit
   std::uint32_t stale_limit = 5;          ///< cycles without a fresh measurement, >= 1
-  std::uint32_t late_cycles = 3;          ///< a release later than this many periods stops, >= 1
+  std::uint32_t late_cycles = 20;         ///< a release later than this many periods stops, >= 1
 };
 
 /// One cycle's inputs.
