@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <numbers>
 
+#include "spb/inverse_kinematics.hpp"
 #include "spb/waypoint_csv.hpp"
 #include "spb/workspace_controller.hpp"
 
@@ -121,23 +122,26 @@ bool builtin_task(const std::string& name, std::vector<Waypoint<double>>& out) {
 Status find_start_configuration(const Chain<kLwa4dDofs, double>& chain, const Pose<double>& target,
                                 const Lwa4dVector& nominal, StartConfiguration& out,
                                 double max_time) {
-  WorkspaceController<kLwa4dDofs, double> controller(chain);
-  const WorkspaceControllerConfig<double> config;
-  if (const Status s = controller.configure(config, lwa4d_limits<double>(), nominal); !s.ok()) return s;
-  const Sample<double> ref = hold_reference(target);
+  // The workspace controller's default gains at its period, as inverse_kinematics() states.
+  const WorkspaceControllerConfig<double> controller;
+  const JointLimits<kLwa4dDofs, double> limits = lwa4d_limits<double>();
+  InverseKinematicsConfig<kLwa4dDofs, double> config;
+  config.gain = controller.k_x * controller.period;
+  config.nullspace_gain = controller.k_phi * controller.period;
+  config.s_min = controller.s_min;
+  config.max_step = limits.velocity * controller.period;
+  config.max_iterations = static_cast<int>(max_time / controller.period);
+  InverseKinematicsSolution<kLwa4dDofs, double> solution;
   out = StartConfiguration{};
   out.target = target;
   out.phi = nominal;
-  WorkspaceController<kLwa4dDofs, double>::Command cmd;
-  const auto steps = static_cast<long>(max_time / config.period);
-  for (long k = 0; k <= steps; ++k) {
-    if (const Status s = controller.step(ref, out.phi, cmd); !s.ok()) return s;
-    out.position_error = cmd.position_error;
-    out.orientation_error = cmd.orientation_error;
-    out.settle_time = static_cast<double>(k) * config.period;
-    if (cmd.position_error < 1e-10 && cmd.orientation_error < 1e-10) break;
-    out.phi += cmd.velocity * config.period;
+  if (const Status s = inverse_kinematics(chain, target, nominal, nominal, limits, config, solution); !s.ok()) {
+    return s;
   }
+  out.phi = solution.phi;
+  out.position_error = solution.position_error;
+  out.orientation_error = solution.orientation_error;
+  out.settle_time = static_cast<double>(solution.iterations) * controller.period;
   return Status();
 }
 

@@ -51,10 +51,11 @@ struct StartConfiguration {
   double settle_time = 0.0;               ///< simulated time the controller took (s)
 };
 
-/// Joint angles whose flange pose is `target`, found by running the workspace controller
-/// (default gains, the LWA4D limits, null space toward `nominal`) on a stationary reference
-/// from `nominal` for at most `max_time` s of simulated 1 kHz time. Errors: NonFinite; a
-/// target out of reach is not an error: the result then reports the remaining error.
+/// Joint angles whose flange pose is `target`: spb::inverse_kinematics() from `nominal` with
+/// the null space toward it, the LWA4D limits, and the workspace controller's default gains at
+/// its 1 kHz period (the iterates of that controller on a stationary reference) for at most
+/// `max_time` s of that time. Errors: NonFinite, NotUnitQuaternion; a target out of reach is
+/// not an error: the result then reports the remaining error.
 Status find_start_configuration(const Chain<kLwa4dDofs, double>& chain, const Pose<double>& target,
                                 const Lwa4dVector& nominal, StartConfiguration& out,
                                 double max_time = 30.0);
