@@ -11,3 +11,7 @@ foreach(stem cyclic_executive_test safe_stop_test)
     target_link_libraries(core_${stem} PRIVATE spb_port_sim)
   endif()
 endforeach()
+# The retiming test reads examples/fig5.csv.
+if(TARGET core_joint_retiming_test)
+  target_compile_definitions(core_joint_retiming_test PRIVATE SPB_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
+endif()
