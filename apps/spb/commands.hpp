@@ -9,5 +9,6 @@ int plan_main(int argc, char** argv);
 int sim_main(int argc, char** argv);
 int virtual_arm_main(int argc, char** argv);
 int run_main(int argc, char** argv);
+int move_main(int argc, char** argv);
 
 }  // namespace spb::app
