@@ -14,7 +14,7 @@ constexpr std::uint8_t kTpdo1Bit = 1U << 0;
 constexpr std::uint8_t kTpdo3Bit = 1U << 1;
 constexpr std::uint8_t kTpdo1Length = 3;  // 0x6041 (2) + 0x6061 (1)
 constexpr std::uint8_t kTpdo3Length = 8;  // 0x6064 (4) + 0x606C (4)
-constexpr std::uint8_t kModeRetries = 10;
+constexpr std::uint8_t kNmtMismatchLimit = 2;  // heartbeats in a row, so one in flight at NMT start is no fault
 
 struct Mapping {
   std::uint16_t communication;
@@ -33,6 +33,17 @@ class StepWriter {
   void expect(std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint32_t mask = 0xFFFF'FFFFU) noexcept {
     add({SdoStep::Kind::Expect, index, sub, 0, value, mask});
   }
+  void check(SdoStep::Kind kind, std::uint16_t index, std::uint8_t sub, std::int32_t bound) noexcept {
+    add({kind, index, sub, 0, static_cast<std::uint32_t>(bound), 0xFFFF'FFFFU});
+  }
+  void record(std::uint16_t index, std::uint8_t sub, bool optional = false) noexcept {
+    add({SdoStep::Kind::Record, index, sub, 0, 0, 0, optional});
+  }
+  void write_checked(std::uint16_t index, std::uint8_t sub, std::uint8_t size, std::uint32_t value) noexcept {
+    write(index, sub, size, value);
+    const std::uint32_t mask = size >= 4 ? 0xFFFF'FFFFU : (1U << (8U * size)) - 1U;
+    expect(index, sub, value & mask, mask);
+  }
   void pdo(const Mapping& m) noexcept {
     write(m.communication, 1, 4, kPdoInvalid | m.cob_id);
     write(m.mapping_index, 0, 1, 0);
@@ -42,7 +53,7 @@ class StepWriter {
     write(m.communication, 1, 4, m.cob_id);
     expect(m.mapping_index, 0, m.count, 0xFF);
     for (std::uint8_t i = 0; i < m.count; ++i) expect(m.mapping_index, static_cast<std::uint8_t>(i + 1), m.entries[i]);
-    expect(m.communication, 1, m.cob_id);
+    expect(m.communication, 1, m.cob_id, ~kPdoNoRtr);
   }
   [[nodiscard]] std::size_t count() const noexcept { return n_; }
 
@@ -73,6 +84,9 @@ const char* to_string(JointFault f) noexcept {
     case JointFault::EnableTimeout: return "operation enabled not reached";
     case JointFault::BusOff: return "CAN bus-off";
     case JointFault::SendFailed: return "frame could not be sent";
+    case JointFault::NotRemote: return "drive not in remote (statusword bit 9 clear)";
+    case JointFault::InternalLimit: return "internal limit active (statusword bit 11)";
+    case JointFault::NmtState: return "node no longer operational (heartbeat)";
   }
   return "unknown";
 }
@@ -96,13 +110,39 @@ std::size_t build_config_sequence(const JointConfig& c, std::array<SdoStep, kMax
   const std::uint8_t id = c.node_id;
   w.expect(object::kDeviceType, 0, kCia402DeviceProfile, 0xFFFF);
   w.expect(object::kSupportedDriveModes, 0, supported_mode_bit(c.mode), supported_mode_bit(c.mode));
+  if (c.vendor_id != 0) {
+    w.expect(object::kIdentity, 1, c.vendor_id);
+  } else {
+    w.record(object::kIdentity, 1);
+  }
+  w.record(object::kIdentity, 2);
+  w.record(object::kIdentity, 3);
+  if (c.required_min_mdeg < c.required_max_mdeg) {
+    w.check(SdoStep::Kind::AtMost, object::kSoftwarePositionLimit, 1, c.required_min_mdeg);
+    w.check(SdoStep::Kind::AtLeast, object::kSoftwarePositionLimit, 2, c.required_max_mdeg);
+  } else {
+    w.record(object::kSoftwarePositionLimit, 1);
+    w.record(object::kSoftwarePositionLimit, 2);
+  }
+  w.record(object::kExtendedStatus, 0, true);
   w.write(object::kProducerHeartbeat, 0, 2, static_cast<std::uint32_t>(c.node_heartbeat.count()));
   const std::uint32_t consumer =
       c.master_heartbeat_timeout.count() > 0
           ? (static_cast<std::uint32_t>(c.master_node_id) << 16) | static_cast<std::uint32_t>(c.master_heartbeat_timeout.count())
           : 0U;
   w.write(object::kConsumerHeartbeat, 1, 4, consumer);
-  w.write(object::kSyncTimeoutFactor, 0, 1, c.sync_timeout_factor);
+  w.write_checked(object::kSyncTimeoutFactor, 0, 1, c.sync_timeout_factor);
+  // The interpolation period is the exchange period (ipa set it to the SYNC interval for
+  // Schunk modules, cob_robots PR #255): each set-point is reached as the next one arrives,
+  // and 0x200E counts in these periods. Written in every mode.
+  w.write_checked(object::kIpTimePeriod, 1, 1, c.interpolation_period_ms);
+  w.write_checked(object::kIpTimePeriod, 2, 1, static_cast<std::uint8_t>(-3));  // milliseconds
+  if (c.mode == OperationMode::InterpolatedPosition) {
+    w.write_checked(object::kIpSubModeSelect, 0, 2, 0);  // linear interpolation (DCF default)
+  } else if (c.mode == OperationMode::Velocity) {
+    w.write_checked(object::kVlDimensionFactor, 1, 4, static_cast<std::uint32_t>(c.vl_factor_numerator));
+    w.write_checked(object::kVlDimensionFactor, 2, 4, static_cast<std::uint32_t>(c.vl_factor_denominator));
+  }
   w.pdo({object::kRpdo1Communication, object::kRpdo1Mapping, kRpdo1Base + id, 3,
          {pdo_mapping_entry(object::kControlword, 0, 16),
           pdo_mapping_entry(object::kVlTargetVelocity, 0, 16),
@@ -126,7 +166,9 @@ Status CanopenJoint::bind(CanBus& bus, const JointConfig& config) noexcept {
       config.sdo_timeout.count() <= 0 || config.node_heartbeat.count() < 0 || config.node_heartbeat.count() > 0xFFFF ||
       config.master_heartbeat_timeout.count() < 0 || config.master_heartbeat_timeout.count() > 0xFFFF ||
       (config.node_heartbeat.count() > 0 && config.node_heartbeat_timeout <= config.node_heartbeat) ||
-      config.enable_timeout_cycles == 0) {
+      config.enable_timeout_cycles == 0 || config.sync_timeout_factor == 0 || config.interpolation_period_ms == 0 ||
+      config.vl_factor_numerator <= 0 || config.vl_factor_denominator <= 0 || config.mode_poll_period.count() <= 0 ||
+      config.mode_timeout < config.mode_poll_period) {
     return Error::InvalidArgument;
   }
   const Status s = sdo_.bind(bus, config.node_id, config.sdo_timeout);
@@ -141,7 +183,9 @@ Status CanopenJoint::bind(CanBus& bus, const JointConfig& config) noexcept {
 
 Status CanopenJoint::send(const CanFrame& f) noexcept {
   const Status s = bus_->send(f);
-  if (!s.ok()) fault(s.error() == Error::BusOff ? JointFault::BusOff : JointFault::SendFailed,
+  // WouldBlock: the transmit queue is full and the port holds the frame back (CanBus::send);
+  // a full queue is no fault by itself, a frame finally lost shows as a missed exchange.
+  if (!s.ok() && s.error() != Error::WouldBlock) fault(s.error() == Error::BusOff ? JointFault::BusOff : JointFault::SendFailed,
                      s.error() == Error::BusOff ? emcy_code::kBusOffRecovered : emcy_code::kGeneric);
   return s;
 }
@@ -163,6 +207,9 @@ Status CanopenJoint::initialise(Nanoseconds now) noexcept {
   received_ = 0;
   misses_ = 0;
   step_ = 0;
+  retry_pending_ = false;
+  nmt_mismatches_ = 0;
+  identity_ = JointIdentity{};
   last_emcy_ = EmcyMessage{};
   vl_target_ = 0;
   ip_velocity_ = 0.0;
@@ -175,7 +222,8 @@ Status CanopenJoint::release() noexcept {
   if (bus_ == nullptr) return Error::InvalidArgument;
   forget_session();
   if (phase_ != JointPhase::Fault) phase_ = JointPhase::Idle;
-  return bus_->send(nmt_frame(NmtCommand::ResetCommunication, config_.node_id));
+  const Status s = bus_->send(nmt_frame(NmtCommand::ResetCommunication, config_.node_id));
+  return s.error() == Error::WouldBlock ? Status{} : s;
 }
 
 void CanopenJoint::enable() noexcept {
@@ -241,6 +289,11 @@ bool CanopenJoint::handle(const CanFrame& f, Nanoseconds now) noexcept {
       return true;
     }
     heartbeat_.received(now, hb->state);
+    if (nmt_started_ && hb->state != NmtState::Operational) {
+      if (++nmt_mismatches_ >= kNmtMismatchLimit) fault(JointFault::NmtState, emcy_code::kGeneric);
+    } else {
+      nmt_mismatches_ = 0;
+    }
     return true;
   }
   if (f.id == kEmcyBase + id) {
@@ -291,17 +344,48 @@ void CanopenJoint::start_step(Nanoseconds now) noexcept {
     return;
   }
   const SdoStep& s = steps_[step_];
+  if (s.index == object::kModesOfOperationDisplay && !retry_pending_) mode_deadline_ = now + config_.mode_timeout;
+  retry_pending_ = false;
   const Status st = s.kind == SdoStep::Kind::Write ? sdo_.download_value(s.index, s.sub, s.value, s.size, now)
                                                    : sdo_.upload(s.index, s.sub, now);
-  if (!st.ok()) fault(st.error() == Error::BusOff ? JointFault::BusOff : JointFault::SendFailed, emcy_code::kGeneric);
+  if (!st.ok() && st.error() != Error::WouldBlock) fault(st.error() == Error::BusOff ? JointFault::BusOff : JointFault::SendFailed, emcy_code::kGeneric);
+}
+
+bool CanopenJoint::step_passes(const SdoStep& s, std::uint32_t value) noexcept {
+  const auto signed_value = static_cast<std::int32_t>(value);
+  const auto bound = static_cast<std::int32_t>(s.value);
+  if (s.index == object::kIdentity && s.sub >= 1 && s.sub <= 3) {
+    (s.sub == 1 ? identity_.vendor_id : s.sub == 2 ? identity_.product_code : identity_.revision) = value;
+  } else if (s.index == object::kSoftwarePositionLimit) {
+    (s.sub == 1 ? identity_.position_min_mdeg : identity_.position_max_mdeg) = signed_value;
+  } else if (s.index == object::kExtendedStatus) {
+    identity_.extended_status = static_cast<std::int16_t>(value & 0xFFU);
+  }
+  switch (s.kind) {
+    case SdoStep::Kind::Write:
+    case SdoStep::Kind::Record: return true;
+    case SdoStep::Kind::Expect: return (value & s.mask) == s.value;
+    case SdoStep::Kind::AtMost: return signed_value <= bound;
+    case SdoStep::Kind::AtLeast: return signed_value >= bound;
+  }
+  return false;
 }
 
 void CanopenJoint::advance_config(Nanoseconds now) noexcept {
+  if (retry_pending_) {
+    if (now >= retry_at_) start_step(now);
+    return;
+  }
+  const SdoStep& s = steps_[step_];
   switch (sdo_.state()) {
     case SdoClient::State::Idle:
     case SdoClient::State::Busy:
       return;
     case SdoClient::State::Failed:
+      if (sdo_.result().error() == Error::Aborted && s.optional &&
+          (sdo_.abort_code() == sdo_abort::kNoObject || sdo_.abort_code() == sdo_abort::kNoSubindex)) {
+        break;
+      }
       if (sdo_.result().error() == Error::Timeout) {
         fault(JointFault::SdoTimeout, sdo_abort::kTimeout);
       } else if (sdo_.result().error() == Error::Aborted) {
@@ -311,25 +395,22 @@ void CanopenJoint::advance_config(Nanoseconds now) noexcept {
       }
       return;
     case SdoClient::State::Done:
-      break;
-  }
-  const SdoStep& s = steps_[step_];
-  if (s.kind == SdoStep::Kind::Expect && (sdo_.value() & s.mask) != s.value) {
-    if (s.index == object::kModesOfOperationDisplay && step_retries_ < kModeRetries) {
-      ++step_retries_;
-      start_step(now);
+      if (step_passes(s, sdo_.value())) break;
+      if (s.index == object::kModesOfOperationDisplay && now + config_.mode_poll_period <= mode_deadline_) {
+        retry_pending_ = true;  // the module switches in its own time: poll again
+        retry_at_ = now + config_.mode_poll_period;
+        return;
+      }
+      fault(JointFault::ConfigMismatch, (static_cast<std::uint32_t>(s.index) << 8) | s.sub);
       return;
-    }
-    fault(JointFault::ConfigMismatch, (static_cast<std::uint32_t>(s.index) << 8) | s.sub);
-    return;
   }
-  step_retries_ = 0;
   ++step_;
   start_step(now);
 }
 
 void CanopenJoint::finish_config(Nanoseconds now) noexcept {
-  if (!send(nmt_frame(NmtCommand::Start, config_.node_id)).ok()) return;
+  (void)send(nmt_frame(NmtCommand::Start, config_.node_id));
+  if (phase_ == JointPhase::Fault) return;
   nmt_started_ = true;
   last_cw_ = controlword::kShutdown;  // written by the last configuration step
   phase_ = JointPhase::Starting;
@@ -375,15 +456,30 @@ Status CanopenJoint::exchange(double period_s) noexcept {
 
   const Cia402State state = have_statusword_ ? decode_statusword(statusword_) : Cia402State::NotReadyToSwitchOn;
   const bool mode_ok = mode_display_ == static_cast<std::int8_t>(config_.mode);
+  const bool ip = config_.mode == OperationMode::InterpolatedPosition;
+  const bool remote = (statusword_ & statusword::kRemote) != 0;
+  // Operation Enabled with the mode's bits (0x1F in ip, 0x7F in vl): without them the drive
+  // is enabled but ignores its set-points.
+  const auto run_cw = static_cast<std::uint16_t>(controlword::kEnableOperation | mode_controlword_bits(config_.mode) |
+                                                 (halt_ ? controlword::kHalt : 0U));
   std::uint16_t cw = controlword::kQuickStop;
   switch (phase_) {
     case JointPhase::Starting:
       if (state == Cia402State::OperationEnabled && mode_ok && fresh_) {
-        phase_ = JointPhase::Enabled;
-        vl_target_ = 0;  // setpoints start only after Operation Enabled is confirmed
-        ip_velocity_ = 0.0;
-        ip_position_ = position_;
-        cw = static_cast<std::uint16_t>(controlword::kEnableOperation | (halt_ ? controlword::kHalt : 0U));
+        if (!remote) {
+          fault(JointFault::NotRemote, emcy_code::kGeneric);
+          break;
+        }
+        cw = run_cw;
+        // In ip, set-points start once the drive reports "ip mode active" (bit 12).
+        if (!ip || (statusword_ & statusword::kIpModeActive) != 0) {
+          phase_ = JointPhase::Enabled;
+          vl_target_ = 0;  // setpoints start only after Operation Enabled is confirmed
+          ip_velocity_ = 0.0;
+          ip_position_ = position_;
+          break;
+        }
+        if (++starting_cycles_ > config_.enable_timeout_cycles) fault(JointFault::EnableTimeout, emcy_code::kGeneric);
         break;
       }
       if (++starting_cycles_ > config_.enable_timeout_cycles) {
@@ -400,7 +496,19 @@ Status CanopenJoint::exchange(double period_s) noexcept {
               last_emcy_.error_code != 0 ? last_emcy_.error_code : emcy_code::kGeneric);
         break;
       }
-      cw = static_cast<std::uint16_t>(controlword::kEnableOperation | (halt_ ? controlword::kHalt : 0U));
+      if (!remote) {
+        fault(JointFault::NotRemote, emcy_code::kGeneric);
+        break;
+      }
+      if ((statusword_ & statusword::kInternalLimit) != 0) {
+        fault(JointFault::InternalLimit, emcy_code::kPositionLimit);
+        break;
+      }
+      if (ip && !halt_ && (statusword_ & statusword::kIpModeActive) == 0) {
+        fault(JointFault::StateLost, emcy_code::kGeneric);  // the drive stopped interpolating
+        break;
+      }
+      cw = run_cw;
       break;
     case JointPhase::Disabled:
       cw = controlword::kShutdown;

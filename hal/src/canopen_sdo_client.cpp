@@ -90,7 +90,7 @@ std::uint32_t SdoClient::value() const noexcept {
 
 bool SdoClient::send_request(const CanFrame& f, Nanoseconds now) noexcept {
   const Status s = bus_->send(f);
-  if (!s.ok()) {
+  if (!s.ok() && s.error() != Error::WouldBlock) {  // WouldBlock: held back by the port, still sent
     fail(s.error(), 0, false);
     return false;
   }

@@ -106,8 +106,8 @@ struct JointRig : ::testing::Test {
     cycle(0x0040);
     cycle(0x0021);
     cycle(0x0033);
-    cycle(0x0037);
-    cycle(0x0037);
+    cycle(0x0237);
+    cycle(0x0237);
     ASSERT_EQ(joint.phase(), JointPhase::Enabled);
   }
 
@@ -137,7 +137,14 @@ TEST_F(JointRig, StartUpSequenceIsExact) {
   EXPECT_EQ(payload(bus.sent.front()), (Bytes{0x82, kId}));  // NMT reset communication
   const std::vector<Request> expected = {
       {0x40, 0x1000, 0, 0}, {0x40, 0x6502, 0, 0},
-      {0x2B, 0x1017, 0, 20}, {0x23, 0x1016, 1, 0x0001'003CU}, {0x2F, 0x200E, 0, 5},
+      // Identity, software limits and Schunk's extended status: read and kept.
+      {0x40, 0x1018, 1, 0}, {0x40, 0x1018, 2, 0}, {0x40, 0x1018, 3, 0}, {0x40, 0x607D, 1, 0},
+      {0x40, 0x607D, 2, 0}, {0x40, 0x2050, 0, 0},
+      {0x2B, 0x1017, 0, 20}, {0x23, 0x1016, 1, 0x0001'003CU},
+      // Objects above 0x1FFF survive NMT reset communication: written and read back.
+      {0x2F, 0x200E, 0, 5}, {0x40, 0x200E, 0, 0}, {0x2F, 0x60C2, 1, 4}, {0x40, 0x60C2, 1, 0},
+      {0x2F, 0x60C2, 2, 0xFD}, {0x40, 0x60C2, 2, 0}, {0x23, 0x604C, 1, 1}, {0x40, 0x604C, 1, 0},
+      {0x23, 0x604C, 2, 6000}, {0x40, 0x604C, 2, 0},
       // RPDO1: disable, count 0, entries, count, transmission type, enable, read back.
       {0x23, 0x1400, 1, 0x8000'0203U}, {0x2F, 0x1600, 0, 0}, {0x23, 0x1600, 1, 0x6040'0010U},
       {0x23, 0x1600, 2, 0x6042'0010U}, {0x23, 0x1600, 3, 0x60C1'0120U}, {0x2F, 0x1600, 0, 3},
@@ -164,13 +171,127 @@ TEST_F(JointRig, ControlwordWalkToOperationEnabled) {
   EXPECT_EQ(cycle(0x0040), 0x0006);  // first RPDO, no statusword yet: shutdown already sent by SDO
   EXPECT_EQ(cycle(0x0021), 0x0006);  // switch on disabled -> shutdown
   EXPECT_EQ(cycle(0x0033), 0x0007);  // ready -> switch on
-  EXPECT_EQ(cycle(0x0037), 0x000F);  // switched on -> enable operation
+  EXPECT_EQ(cycle(0x0237), 0x000F);  // switched on -> enable operation
   EXPECT_EQ(joint.phase(), JointPhase::Starting);
-  EXPECT_EQ(cycle(0x0037), 0x000F);  // enabled: setpoints allowed from here
+  EXPECT_EQ(cycle(0x0237), 0x007F);  // enabled, with the vl ramp bits 4-6: setpoints from here
   EXPECT_EQ(joint.phase(), JointPhase::Enabled);
   const CanFrame rpdo = bus.sent.back();
   EXPECT_EQ(rpdo.id, 0x203U);
   EXPECT_EQ(rpdo.len, 8);
+}
+
+TEST_F(JointRig, IpModeIsSwitchedOnWithBit4AndSetpointsWaitForIpModeActive) {
+  config.mode = co::OperationMode::InterpolatedPosition;
+  ASSERT_TRUE(joint.bind(bus, config).ok());
+  start();
+  cycle(0x0240, 7);
+  cycle(0x0221, 7);
+  EXPECT_EQ(cycle(0x0233, 7), 0x0007);
+  EXPECT_EQ(cycle(0x0237, 7), 0x000F);
+  EXPECT_EQ(cycle(0x0237, 7), 0x001F);  // Operation Enabled: enable ip mode (bit 4)
+  EXPECT_EQ(joint.phase(), JointPhase::Starting) << "no setpoints before statusword bit 12";
+  EXPECT_EQ(cycle(0x1237, 7), 0x001F);  // bit 12 "ip mode active"
+  EXPECT_EQ(cycle(0x1237, 7), 0x001F);
+  EXPECT_EQ(joint.phase(), JointPhase::Enabled);
+  cycle(0x0237, 7);  // the drive stopped interpolating while enabled
+  cycle(0x0237, 7);
+  EXPECT_EQ(joint.fault_cause(), JointFault::StateLost);
+}
+
+TEST_F(JointRig, StatuswordRemoteAndInternalLimitBitsAreChecked) {
+  start();
+  cycle(0x0040);
+  cycle(0x0021);
+  cycle(0x0033);
+  cycle(0x0037);
+  cycle(0x0037);  // enabled, but bit 9 clear: the drive is not listening to the CAN controlword
+  EXPECT_EQ(joint.fault_cause(), JointFault::NotRemote);
+  enable();
+  cycle(0x0A37);  // bit 11: internal limit active
+  cycle(0x0A37);
+  EXPECT_EQ(joint.fault_cause(), JointFault::InternalLimit);
+  EXPECT_EQ(joint.fault_code(), co::emcy_code::kPositionLimit);
+}
+
+TEST_F(JointRig, HeartbeatsThatReportTheNodeNotOperationalFault) {
+  enable();
+  bus.push(frame_of(0x703, {0x7F}));  // one pre-operational heartbeat may have been in flight
+  tick();
+  EXPECT_EQ(joint.phase(), JointPhase::Enabled);
+  bus.push(frame_of(0x703, {0x7F}));
+  tick();
+  EXPECT_EQ(joint.fault_cause(), JointFault::NmtState);
+}
+
+// A module that shows the new mode in 0x6061 only after `reads` reads.
+void lag_mode_display(JointRig& rig, int& reads, int shown_from) {
+  rig.bus.responder = [&rig, &reads, shown_from](const CanFrame& f, ScriptedCanBus& b) {
+    if (f.id == 0x600U + kId && (f.data[0] & 0xE0) == 0x40 && co::get_u16(&f.data[1]) == 0x6061) {
+      rig.node.objects[{0x6061, 0}] = ++reads >= shown_from ? 2U : 1U;
+    }
+    rig.node.respond(f, b);
+  };
+}
+
+TEST_F(JointRig, ModeDisplayIsPolledUntilTheModuleShowsTheMode) {
+  int reads = 0;
+  lag_mode_display(*this, reads, 20);  // about 0.4 s at one read per 20 ms
+  ASSERT_TRUE(joint.initialise(now).ok());
+  for (int i = 0; i < 1000 && joint.phase() != JointPhase::Starting && joint.phase() != JointPhase::Fault; ++i) tick();
+  EXPECT_EQ(joint.phase(), JointPhase::Starting) << to_string(joint.fault_cause());
+  EXPECT_EQ(reads, 20);
+}
+
+TEST_F(JointRig, ModeNeverShownFaultsAfterTheModeTimeout) {
+  int reads = 0;
+  lag_mode_display(*this, reads, 1'000'000);
+  ASSERT_TRUE(joint.initialise(now).ok());
+  for (int i = 0; i < 4900; ++i) tick();
+  EXPECT_EQ(joint.phase(), JointPhase::Configuring);
+  for (int i = 0; i < 200; ++i) tick();
+  EXPECT_EQ(joint.fault_cause(), JointFault::ConfigMismatch);
+  EXPECT_EQ(joint.fault_code(), 0x606100U);
+  EXPECT_GE(reads, 240);  // every 20 ms for 5 s
+}
+
+TEST_F(JointRig, ObjectsTheRunDependsOnAreCheckedAgainstTheConfiguration) {
+  config.vendor_id = 0x0000'1234;
+  ASSERT_TRUE(joint.bind(bus, config).ok());
+  node.objects[{0x1018, 1}] = 0x0000'4321;
+  ASSERT_TRUE(joint.initialise(now).ok());
+  for (int i = 0; i < 5; ++i) tick();
+  EXPECT_EQ(joint.fault_code(), 0x101801U) << "another vendor's CiA 402 drive";
+
+  config.vendor_id = 0;
+  config.required_min_mdeg = -179'000;
+  config.required_max_mdeg = 179'000;
+  ASSERT_TRUE(joint.bind(bus, config).ok());
+  node.objects[{0x607D, 1}] = static_cast<std::uint32_t>(-170'000);
+  node.objects[{0x607D, 2}] = 179'000;
+  ASSERT_TRUE(joint.initialise(now).ok());
+  for (int i = 0; i < 5; ++i) tick();
+  EXPECT_EQ(joint.fault_code(), 0x607D01U) << "the drive would stop the joint inside the model's range";
+
+  node.objects[{0x607D, 1}] = static_cast<std::uint32_t>(-180'000);
+  node.objects[{0x1018, 3}] = 63;
+  node.objects[{0x2050, 0}] = 3;
+  ASSERT_TRUE(joint.initialise(now).ok());
+  for (int i = 0; i < 5; ++i) tick();
+  EXPECT_EQ(joint.phase(), JointPhase::Starting);
+  EXPECT_EQ(joint.identity().revision, 63U);
+  EXPECT_EQ(joint.identity().position_min_mdeg, -180'000);
+  EXPECT_EQ(joint.identity().extended_status, 3);
+}
+
+TEST_F(JointRig, ReadBackIgnoresTheNoRtrBitOfAPdoCobId) {
+  bus.responder = [&](const CanFrame& f, ScriptedCanBus& b) {
+    node.respond(f, b);
+    const std::uint32_t cob = node.objects[{0x1800, 1}];
+    if ((cob & 0x8000'0000U) == 0 && cob != 0) node.objects[{0x1800, 1}] = cob | co::kPdoNoRtr;  // as other drives do
+  };
+  ASSERT_TRUE(joint.initialise(now).ok());
+  for (int i = 0; i < 10; ++i) tick();
+  EXPECT_EQ(joint.phase(), JointPhase::Starting) << to_string(joint.fault_cause());
 }
 
 TEST_F(JointRig, ModeNotConfirmedHoldsSwitchedOn) {
@@ -293,15 +414,15 @@ TEST_F(JointRig, VelocityAndIpTargetsGoOutOnlyWhenEnabled) {
   EXPECT_EQ(co::get_u16(&bus.sent.back().data[2]), 0);  // not enabled yet: zero
   cycle(0x0021);
   cycle(0x0033);
-  cycle(0x0037);
-  cycle(0x0037);
+  cycle(0x0237);
+  cycle(0x0237);
   joint.set_velocity(1234, 1000.0);
   ASSERT_TRUE(joint.exchange(0.004).ok());
   EXPECT_EQ(co::get_u16(&bus.sent.back().data[2]), 1234);
   EXPECT_EQ(static_cast<std::int32_t>(co::get_u32(&bus.sent.back().data[4])), 1004);  // 1000 + 1000 * 0.004
   joint.set_halt(true);
   ASSERT_TRUE(joint.exchange(0.004).ok());
-  EXPECT_EQ(co::get_u16(&bus.sent.back().data[0]), 0x010F);
+  EXPECT_EQ(co::get_u16(&bus.sent.back().data[0]), 0x017F);
   EXPECT_EQ(co::get_u16(&bus.sent.back().data[2]), 0);
 }
 

@@ -151,6 +151,41 @@ TEST(VirtualPrlArm, InterpolatedPositionModeTracksVelocities) {
   }
 }
 
+TEST(VirtualPrlArm, InterpolatedPositionFollowsEachSetpointWithinTheExchange) {
+  // 0x60C2 = the exchange period: the drive reaches each set-point as the next one comes. The
+  // shipped 8 ms against the 4 ms SYNC would leave every joint 4 ms of motion behind.
+  Rig rig(lwa4_config(co::OperationMode::InterpolatedPosition));
+  ASSERT_TRUE(rig.enable_and_wait());
+  ASSERT_TRUE(rig.drives->command_velocity(moving_command()).ok());
+  rig.step(400ms);
+  for (int i = 0; i < kDofs; ++i) {
+    EXPECT_EQ(rig.arm->node(i).interpolation_period(), Nanoseconds{kExchange});
+    EXPECT_EQ(rig.arm->node(i).controlword(), 0x001F) << "ip needs controlword bit 4";
+    EXPECT_NE(rig.drives->joint(i).statusword() & co::statusword::kIpModeActive, 0) << i;
+    EXPECT_NEAR(rig.arm->node(i).position_mdeg(), rig.drives->joint(i).ip_target(), 1.0) << "joint " << i;
+  }
+}
+
+TEST(VirtualPrlArm, ALeftOverVlScalingIsRestoredAtStartUp) {
+  // Another tool left 0x604C = 1/24000 (ipa's LWA4D setup): uncorrected, every vl command
+  // would run 4 times too fast. Start-up writes the shipped 1/6000 back.
+  Rig rig;
+  spb::port::sim::VirtualPrlConfig left;
+  left.left_over = true;
+  rig.arm = std::make_unique<VirtualPrlArm>(rig.net->endpoint(1), left);
+  rig.arm->power_on(rig.now);
+  EXPECT_EQ(rig.arm->node(0).vl_factor_denominator(), 24000);
+  ASSERT_TRUE(rig.enable_and_wait());
+  ASSERT_TRUE(rig.drives->command_velocity(moving_command()).ok());
+  rig.step(40ms);
+  for (int i = 0; i < kDofs; ++i) {
+    EXPECT_EQ(rig.arm->node(i).vl_factor_numerator(), 1);
+    EXPECT_EQ(rig.arm->node(i).vl_factor_denominator(), 6000);
+    EXPECT_EQ(rig.arm->node(i).controlword(), 0x007F) << "vl needs controlword bits 4-6";
+    EXPECT_NEAR(rig.arm->node(i).velocity_mdeg_s(), moving_command()(i) * co::kMilliDegreesPerRadian<double>, 1.0) << i;
+  }
+}
+
 TEST(VirtualPrlArm, VelocityBeyondInt16IsClampedAndReported) {
   Rig rig;
   ASSERT_TRUE(rig.enable_and_wait());
@@ -179,16 +214,18 @@ TEST(VirtualPrlArm, HaltHoldsZeroVelocityWhileEnabled) {
   EXPECT_NE(rig.arm->node(0).velocity_mdeg_s(), 0.0);
 }
 
-TEST(VirtualPrlArm, PositionLimitStopsTheJoint) {
+TEST(VirtualPrlArm, PositionLimitStopsTheJointAndTheMasterFaultsOnTheInternalLimitBit) {
   Rig rig;
-  rig.arm->node(0).set_position_mdeg(169'900.0);
+  rig.arm->node(0).set_position_mdeg(179'900.0);
   ASSERT_TRUE(rig.enable_and_wait());
   Eigen::Matrix<double, kDofs, 1> v = Eigen::Matrix<double, kDofs, 1>::Zero();
   v(0) = 0.5;
   ASSERT_TRUE(rig.drives->command_velocity(v).ok());
   rig.step(200ms);
-  EXPECT_EQ(rig.arm->node(0).position_mdeg(), 170'000.0);
-  EXPECT_NE(rig.drives->joint(0).statusword() & co::statusword::kInternalLimit, 0);
+  EXPECT_EQ(rig.arm->node(0).position_mdeg(), 180'000.0);
+  EXPECT_EQ(rig.drives->status().state, DriveState::Fault);
+  EXPECT_EQ(rig.drives->joint(0).fault_cause(), JointFault::InternalLimit);
+  EXPECT_TRUE(rig.all_drives_stopped());
 }
 
 TEST(VirtualPrlArm, DisableRemovesTorqueAndEnableResumesWithoutReinitialising) {
@@ -498,6 +535,143 @@ TEST(VirtualPrlArmFaults, RandomFaultSequencesAlwaysEndSafeAndRecover) {
     ASSERT_TRUE(rig.drives->command_velocity(moving_command()).ok());
     rig.step(static_cast<Nanoseconds>(std::chrono::milliseconds{20 + rng() % 40}));
   }
+}
+
+// The virtual drive alone, driven frame by frame as a master would, to check that it is as
+// strict as CiA 402 and Schunk's DCF.
+struct RawDrive {
+  RawDrive(spb::port::sim::VirtualPrlConfig config = {}) : arm(net.endpoint(1), one_node(config)) {
+    arm.power_on(now);
+    send(co::nmt_frame(co::NmtCommand::Start, kNode));
+    step(1ms);
+  }
+  static spb::port::sim::VirtualPrlConfig one_node(spb::port::sim::VirtualPrlConfig c) {
+    c.nodes = 1;
+    c.first_node = kNode;
+    return c;
+  }
+  void send(const spb::hal::CanFrame& f) { ASSERT_TRUE(net.endpoint(0).send(f).ok()); }
+  void step(Nanoseconds d) {
+    const Nanoseconds end = now + d;
+    while (now < end) {
+      now += 1ms;
+      net.set_now(now);
+      arm.update(now);
+      spb::hal::CanFrame f;
+      while (net.endpoint(0).receive(f).value()) {}
+    }
+  }
+  void write(std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint8_t size) {
+    spb::hal::CanFrame f = co::make_frame(co::kSdoRxBase + kNode, 8);
+    f.data[0] = static_cast<std::uint8_t>(0x23U | ((4U - size) << 2));
+    co::put_u16(&f.data[1], index);
+    f.data[3] = sub;
+    co::put_u32(&f.data[4], value);
+    send(f);
+    step(1ms);
+  }
+  // One exchange: the RPDO (controlword, vl target, ip target), then the SYNC, then 4 ms.
+  void exchange(std::uint16_t cw, std::int16_t vl, std::int32_t ip) {
+    spb::hal::CanFrame f = co::make_frame(co::kRpdo1Base + kNode, 8);
+    co::put_u16(&f.data[0], cw);
+    co::put_u16(&f.data[2], static_cast<std::uint16_t>(vl));
+    co::put_u32(&f.data[4], static_cast<std::uint32_t>(ip));
+    send(f);
+    send(co::make_frame(co::kSyncCobId, 0));
+    step(kExchange);
+  }
+  void enable(std::int8_t mode) {
+    write(co::object::kModesOfOperation, 0, static_cast<std::uint8_t>(mode), 1);
+    step(50ms);
+    for (const int cw : {0x0006, 0x0007, 0x000F}) exchange(static_cast<std::uint16_t>(cw), 0, 0);
+    ASSERT_EQ(node().drive_state(), co::Cia402State::OperationEnabled);
+  }
+  spb::port::sim::VirtualPrlNode& node() { return arm.node(0); }
+  static constexpr std::uint8_t kNode = 3;
+  InProcessCanBus net;
+  VirtualPrlArm arm;
+  Nanoseconds now{0};
+};
+
+TEST(VirtualPrlDrive, IpMovesOnlyWithControlwordBit4AndReportsIpModeActive) {
+  RawDrive d;
+  d.write(co::object::kIpTimePeriod, 1, 4, 1);
+  d.enable(7);
+  for (int k = 0; k < 10; ++k) d.exchange(0x000F, 0, 200);
+  EXPECT_EQ(d.node().position_mdeg(), 0.0) << "enabled without bit 4: set-points are not followed";
+  EXPECT_EQ(d.node().statusword() & co::statusword::kIpModeActive, 0);
+  d.exchange(0x001F, 0, 200);
+  EXPECT_EQ(d.node().position_mdeg(), 200.0);
+  EXPECT_NE(d.node().statusword() & co::statusword::kIpModeActive, 0);
+}
+
+TEST(VirtualPrlDrive, VlMovesOnlyWithControlwordBits4To6) {
+  RawDrive d;
+  d.enable(2);
+  for (const int cw : {0x000F, 0x001F, 0x003F, 0x005F, 0x006F}) {
+    d.exchange(static_cast<std::uint16_t>(cw), 1000, 0);
+    EXPECT_EQ(d.node().velocity_mdeg_s(), 0.0) << "controlword 0x" << std::hex << cw << ": ramp input held at zero";
+  }
+  d.exchange(0x007F, 1000, 0);
+  EXPECT_EQ(d.node().velocity_mdeg_s(), 1000.0);
+}
+
+TEST(VirtualPrlDrive, IpInterpolatesOverItsOwnPeriodNotTheSyncGap) {
+  RawDrive d;  // 0x60C2 as shipped: 8 ms, against a 4 ms SYNC
+  EXPECT_EQ(d.node().interpolation_period(), Nanoseconds{8ms});
+  d.enable(7);
+  d.exchange(0x001F, 0, 200);  // slow enough for the velocity cap of 100 degrees/s
+  EXPECT_EQ(d.node().position_mdeg(), 100.0) << "half way after half its period";
+  d.exchange(0x001F, 0, 200);
+  EXPECT_EQ(d.node().position_mdeg(), 150.0);
+  d.write(co::object::kIpTimePeriod, 1, 4, 1);  // the SYNC period
+  d.exchange(0x001F, 0, 300);
+  EXPECT_EQ(d.node().position_mdeg(), 300.0);
+}
+
+TEST(VirtualPrlDrive, ANewModeShowsInTheDisplayOnlyAfterTheConfiguredDelay) {
+  spb::port::sim::VirtualPrlConfig c;
+  c.mode_delay = 100ms;
+  RawDrive d(c);
+  d.write(co::object::kModesOfOperation, 0, 7, 1);
+  d.step(90ms);
+  EXPECT_EQ(d.node().mode(), 2);
+  d.step(20ms);
+  EXPECT_EQ(d.node().mode(), 7);
+}
+
+TEST(VirtualPrlDrive, StartsFromTheDcfDefaultsOrFromWhatAnotherToolLeft) {
+  RawDrive shipped;
+  EXPECT_EQ(shipped.node().sync_timeout_factor(), 6);
+  EXPECT_EQ(shipped.node().interpolation_period(), Nanoseconds{8ms});
+  EXPECT_EQ(shipped.node().vl_factor_numerator(), 1);
+  EXPECT_EQ(shipped.node().vl_factor_denominator(), 6000);
+  spb::port::sim::VirtualPrlConfig c;
+  c.left_over = true;
+  RawDrive left(c);
+  EXPECT_EQ(left.node().vl_factor_denominator(), 24000);
+  EXPECT_EQ(left.node().interpolation_period(), Nanoseconds{10ms});
+  left.enable(2);
+  left.exchange(0x007F, 1000, 0);
+  EXPECT_EQ(left.node().velocity_mdeg_s(), 4000.0) << "1/24000 runs the shipped units 4 times faster";
+}
+
+TEST(VirtualPrlDrive, SetpointTimeout0x200ECountsInterpolationPeriodsWithoutANewSetpoint) {
+  RawDrive d;
+  d.write(co::object::kSyncTimeoutFactor, 0, 5, 1);
+  d.write(co::object::kIpTimePeriod, 1, 4, 1);
+  d.enable(7);
+  for (int k = 0; k < 3; ++k) d.exchange(0x001F, 0, 0);
+  // SYNC goes on, the set-points stop: quick stop after 5 periods of 4 ms.
+  for (int k = 0; k < 4; ++k) {
+    d.send(co::make_frame(co::kSyncCobId, 0));
+    d.step(kExchange);
+  }
+  EXPECT_EQ(d.node().drive_state(), co::Cia402State::OperationEnabled);
+  d.send(co::make_frame(co::kSyncCobId, 0));
+  d.step(kExchange + 1ms);
+  EXPECT_EQ(d.node().sync_timeouts(), 1);
+  EXPECT_NE(d.node().drive_state(), co::Cia402State::OperationEnabled);
 }
 
 TEST(VirtualPrlArm, SdoClientReadsTheDeviceNameSegmented) {

@@ -20,6 +20,12 @@ namespace {
 
 constexpr char kDeviceName[] = "Schunk PRL+ virtual drive";
 constexpr std::size_t kDeviceNameLength = sizeof(kDeviceName) - 1;
+// 0x1018: no vendor id is published for Schunk in the sources spb uses, so the virtual drive
+// reports none (0); revision 63 after the DCF's file name, Schunk_0_63.
+constexpr std::uint32_t kRevision = 63;
+constexpr std::uint8_t kExtendedStatus = 0x03;  // commutation found, position verified
+// vl targets are milli-degrees/s under the shipped dimension factor 1/6000 (units.hpp).
+constexpr double kShippedVlDenominator = 6000.0;
 
 using co::pdo_mapping_entry;
 
@@ -53,11 +59,19 @@ std::int32_t clamp_to_i32(double v) noexcept {
 
 }  // namespace
 
-void VirtualPrlNode::attach(hal::CanBus& bus, std::uint8_t id, std::int32_t limit_mdeg, std::int32_t max_velocity) noexcept {
+void VirtualPrlNode::attach(hal::CanBus& bus, std::uint8_t id, const VirtualPrlConfig& config) noexcept {
   bus_ = &bus;
   id_ = id;
-  default_limit_ = limit_mdeg;
-  max_velocity_ = max_velocity;
+  default_limit_ = config.position_limit_mdeg;
+  max_velocity_ = config.max_velocity_mdeg_s;
+  mode_delay_ = config.mode_delay;
+  left_over_ = config.left_over;
+}
+
+Nanoseconds VirtualPrlNode::interpolation_period() const noexcept {
+  double s = ip_period_value_;
+  for (int i = 0; i > ip_period_index_; --i) s /= 10.0;
+  return Nanoseconds{static_cast<std::int64_t>(std::llround(s * 1e9))};
 }
 
 void VirtualPrlNode::send(const CanFrame& f) noexcept {
@@ -81,7 +95,6 @@ void VirtualPrlNode::reset_communication() noexcept {
   master_seen_ = false;
   master_lost_ = false;
   sync_seen_ = false;
-  sync_period_ = Nanoseconds{0};
   upload_active_ = false;
   nmt_ = NmtState::PreOperational;
   send(co::heartbeat_frame(id_, NmtState::BootUp));
@@ -93,6 +106,7 @@ void VirtualPrlNode::power_on(Nanoseconds now) noexcept {
   controlword_ = 0;
   applied_controlword_ = 0;
   mode_ = 2;
+  mode_requested_ = 2;
   vl_target_ = 0;
   ip_target_ = 0;
   velocity_ = 0.0;
@@ -100,13 +114,26 @@ void VirtualPrlNode::power_on(Nanoseconds now) noexcept {
   limit_max_ = default_limit_;
   error_register_ = 0;
   nmt_start_since_fault_ = true;
-  sync_timeout_factor_ = 0;  // manufacturer area (0x200E): reset by power-on, not by NMT
+  // Manufacturer and profile area: set at power-on (and reset node), kept by NMT reset
+  // communication (CiA 301 restores only 0x1000-0x1FFF). DCF defaults, or what ipa's LWA4D
+  // configuration left.
+  sync_timeout_factor_ = left_over_ ? 100 : 6;
+  ip_period_value_ = left_over_ ? 10 : 8;
+  ip_period_index_ = -3;
+  ip_sub_mode_ = 0;
+  vl_numerator_ = 1;
+  vl_denominator_ = left_over_ ? 24000 : 6000;
+  now_ = now;
   next_heartbeat_ = now;
   reset_communication();
 }
 
 std::uint16_t VirtualPrlNode::statusword() const noexcept {
   std::uint16_t sw = static_cast<std::uint16_t>(co::encode_statusword(state_) | co::statusword::kRemote);
+  const bool ip = mode_ == static_cast<std::int8_t>(co::OperationMode::InterpolatedPosition);
+  if (ip && state_ == Cia402State::OperationEnabled && (applied_controlword_ & co::controlword::kEnableIpMode) != 0) {
+    sw = static_cast<std::uint16_t>(sw | co::statusword::kIpModeActive);
+  }
   if (at_limit_) sw = static_cast<std::uint16_t>(sw | co::statusword::kInternalLimit);
   if (velocity_ == 0.0) sw = static_cast<std::uint16_t>(sw | co::statusword::kTargetReached);
   return sw;
@@ -126,6 +153,7 @@ void VirtualPrlNode::inject_fault_bit() noexcept { enter_fault(0); }
 
 void VirtualPrlNode::handle(const CanFrame& f, Nanoseconds now) noexcept {
   if (!powered_ || silent_ || !co::is_classic_data(f)) return;
+  now_ = now;
   if (f.id == co::kNmtCobId) {
     const auto nmt = co::parse_nmt(f);
     if (nmt && (nmt->node == 0 || nmt->node == id_)) on_nmt(nmt->command, now);
@@ -142,6 +170,7 @@ void VirtualPrlNode::handle(const CanFrame& f, Nanoseconds now) noexcept {
   }
   if (nmt_ == NmtState::Operational && (rpdo1_.cob_id & co::kPdoInvalid) == 0 && f.id == rpdo1_.cob_id) {
     on_rpdo(f);
+    last_setpoint_ = now;
     return;
   }
   const auto hb = co::parse_heartbeat(f);
@@ -203,16 +232,33 @@ void VirtualPrlNode::on_rpdo(const CanFrame& f) noexcept {
 
 void VirtualPrlNode::step_motion(double dt) noexcept {
   const bool enabled = state_ == Cia402State::OperationEnabled && (applied_controlword_ & co::controlword::kHalt) == 0;
+  const std::uint16_t mode_bits = applied_controlword_ & co::controlword::kVlRampBits;
   double v = 0.0;
+  double p = position_;
   if (enabled && dt > 0.0) {
     if (mode_ == static_cast<std::int8_t>(co::OperationMode::Velocity)) {
-      v = vl_target_;
+      // Ramp generator enabled, unlocked and fed the reference only with bits 4-6 (0x70);
+      // otherwise its input is zero. 0x604C scales the target (the shipped factor = mdeg/s).
+      if (mode_bits == co::controlword::kVlRampBits) {
+        v = vl_target_ * (static_cast<double>(vl_denominator_) / (kShippedVlDenominator * vl_numerator_));
+      }
     } else if (mode_ == static_cast<std::int8_t>(co::OperationMode::InterpolatedPosition)) {
-      v = (ip_target_ - position_) / dt;
+      // Bit 4 enables ip mode. Linear interpolation toward the set-point over the drive's own
+      // period 0x60C2: a period longer than the SYNC's leaves the joint behind.
+      if ((mode_bits & co::controlword::kEnableIpMode) != 0) {
+        const double period = static_cast<double>(interpolation_period().count()) * 1e-9;
+        v = period > 0.0 ? (ip_target_ - position_) / period : 0.0;
+      }
     }
     v = std::clamp(v, -static_cast<double>(max_velocity_), static_cast<double>(max_velocity_));
+    double step = v * dt;
+    if (mode_ == static_cast<std::int8_t>(co::OperationMode::InterpolatedPosition) &&
+        std::abs(step) > std::abs(ip_target_ - position_)) {
+      step = ip_target_ - position_;  // reached the set-point within this cycle
+      v = step / dt;
+    }
+    p = position_ + step;
   }
-  double p = position_ + v * dt;
   at_limit_ = false;
   if (p > limit_max_ || p < limit_min_) {
     p = std::clamp(p, static_cast<double>(limit_min_), static_cast<double>(limit_max_));
@@ -226,7 +272,6 @@ void VirtualPrlNode::step_motion(double dt) noexcept {
 
 void VirtualPrlNode::on_sync(Nanoseconds now) noexcept {
   const double dt = sync_seen_ ? static_cast<double>((now - last_sync_).count()) * 1e-9 : 0.0;
-  if (sync_seen_) sync_period_ = now - last_sync_;
   sync_seen_ = true;
   last_sync_ = now;
   const Cia402State before = state_;
@@ -240,6 +285,7 @@ void VirtualPrlNode::on_sync(Nanoseconds now) noexcept {
       ++refused_fault_resets_;
     }
   }
+  if (before != Cia402State::OperationEnabled && state_ == Cia402State::OperationEnabled) last_setpoint_ = now;
   applied_controlword_ = controlword_;
   step_motion(dt);
   if (drop_tpdos_ > 0) {
@@ -269,6 +315,8 @@ void VirtualPrlNode::send_tpdo(const Pdo& pdo, std::uint8_t length_override) noe
 
 void VirtualPrlNode::tick(Nanoseconds now) noexcept {
   if (!powered_) return;  // a silent node's firmware still runs: it only stops talking
+  now_ = now;
+  if (mode_ != mode_requested_ && now >= mode_change_at_) mode_ = mode_requested_;
   if (heartbeat_ms_ > 0 && now >= next_heartbeat_) {
     send(co::heartbeat_frame(id_, nmt_));
     next_heartbeat_ = now + std::chrono::milliseconds{heartbeat_ms_};
@@ -278,8 +326,10 @@ void VirtualPrlNode::tick(Nanoseconds now) noexcept {
     master_lost_ = true;
     if (state_ != Cia402State::Fault) enter_fault(co::emcy_code::kHeartbeat);
   }
-  if (nmt_ == NmtState::Operational && sync_timeout_factor_ > 0 && sync_period_.count() > 0 &&
-      now - last_sync_ > sync_period_ * sync_timeout_factor_ && state_ == Cia402State::OperationEnabled) {
+  // 0x200E: more than this many interpolation periods without a new set-point (RPDO) in
+  // Operation Enabled, whether the master or its SYNC stopped: quick stop.
+  if (nmt_ == NmtState::Operational && sync_timeout_factor_ > 0 && state_ == Cia402State::OperationEnabled &&
+      now - last_setpoint_ > interpolation_period() * sync_timeout_factor_) {
     state_ = Cia402State::QuickStopActive;
     velocity_ = 0.0;
     ++sync_timeouts_;
@@ -325,6 +375,23 @@ std::uint32_t VirtualPrlNode::read_object(std::uint16_t index, std::uint8_t sub,
   const bool sub0 = sub == 0;
   switch (index) {
     case o::kDeviceType: return sub0 ? u(kDeviceType, 4) : co::sdo_abort::kNoSubindex;
+    case o::kIdentity:
+      if (sub0) return u(4, 1);
+      if (sub == 3) return u(kRevision, 4);
+      if (sub <= 4) return u(0, 4);
+      return co::sdo_abort::kNoSubindex;
+    case o::kExtendedStatus: return sub0 ? u(kExtendedStatus, 1) : co::sdo_abort::kNoSubindex;
+    case o::kIpSubModeSelect: return sub0 ? u(static_cast<std::uint16_t>(ip_sub_mode_), 2) : co::sdo_abort::kNoSubindex;
+    case o::kIpTimePeriod:
+      if (sub0) return u(2, 1);
+      if (sub == 1) return u(ip_period_value_, 1);
+      if (sub == 2) return u(static_cast<std::uint8_t>(ip_period_index_), 1);
+      return co::sdo_abort::kNoSubindex;
+    case o::kVlDimensionFactor:
+      if (sub0) return u(2, 1);
+      if (sub == 1) return u(static_cast<std::uint32_t>(vl_numerator_), 4);
+      if (sub == 2) return u(static_cast<std::uint32_t>(vl_denominator_), 4);
+      return co::sdo_abort::kNoSubindex;
     case 0x1001: return sub0 ? u(error_register_, 1) : co::sdo_abort::kNoSubindex;
     case o::kConsumerHeartbeat:
       if (sub0) return u(3, 1);
@@ -335,7 +402,7 @@ std::uint32_t VirtualPrlNode::read_object(std::uint16_t index, std::uint8_t sub,
     case o::kControlword: return sub0 ? u(controlword_, 2) : co::sdo_abort::kNoSubindex;
     case o::kStatusword: return sub0 ? u(statusword(), 2) : co::sdo_abort::kNoSubindex;
     case o::kVlTargetVelocity: return sub0 ? u(static_cast<std::uint16_t>(vl_target_), 2) : co::sdo_abort::kNoSubindex;
-    case o::kModesOfOperation:
+    case o::kModesOfOperation: return sub0 ? u(static_cast<std::uint8_t>(mode_requested_), 1) : co::sdo_abort::kNoSubindex;
     case o::kModesOfOperationDisplay: return sub0 ? u(static_cast<std::uint8_t>(mode_), 1) : co::sdo_abort::kNoSubindex;
     case o::kPositionActual: return sub0 ? u(static_cast<std::uint32_t>(clamp_to_i32(position_)), 4) : co::sdo_abort::kNoSubindex;
     case o::kVelocityActual: return sub0 ? u(static_cast<std::uint32_t>(clamp_to_i32(velocity_)), 4) : co::sdo_abort::kNoSubindex;
@@ -425,7 +492,33 @@ std::uint32_t VirtualPrlNode::write_object(std::uint16_t index, std::uint8_t sub
     case o::kModesOfOperation: {
       const auto m = static_cast<std::int8_t>(value);
       if (m != 1 && m != 2 && m != 7) return co::sdo_abort::kValueRange;
-      mode_ = m;
+      mode_requested_ = m;
+      mode_change_at_ = now_ + mode_delay_;  // the module shows the new mode in its own time
+      return 0;
+    }
+    case o::kIpSubModeSelect: {
+      const auto m = static_cast<std::int16_t>(value);
+      if (m != 0 && m != -1) return co::sdo_abort::kValueRange;  // DCF: -1..0
+      ip_sub_mode_ = m;
+      return 0;
+    }
+    case o::kIpTimePeriod: {
+      if (sub == 1) {
+        if (value == 0) return co::sdo_abort::kValueRange;
+        ip_period_value_ = static_cast<std::uint8_t>(value);
+        return 0;
+      }
+      const auto exponent = static_cast<std::int8_t>(value);
+      if (sub != 2) return co::sdo_abort::kReadOnly;
+      if (exponent < -6 || exponent > 0) return co::sdo_abort::kValueRange;
+      ip_period_index_ = exponent;
+      return 0;
+    }
+    case o::kVlDimensionFactor: {
+      const auto v = static_cast<std::int32_t>(value);
+      if (sub != 1 && sub != 2) return co::sdo_abort::kReadOnly;
+      if (v <= 0) return co::sdo_abort::kValueRange;
+      (sub == 1 ? vl_numerator_ : vl_denominator_) = v;
       return 0;
     }
     case o::kSoftwarePositionLimit:
@@ -524,8 +617,7 @@ void VirtualPrlNode::on_sdo(const CanFrame& f) noexcept {
 VirtualPrlArm::VirtualPrlArm(hal::CanBus& bus, const VirtualPrlConfig& config) noexcept : bus_(bus) {
   count_ = std::clamp(config.nodes, 0, kMaxNodes);
   for (int i = 0; i < count_; ++i) {
-    nodes_[static_cast<std::size_t>(i)].attach(bus, static_cast<std::uint8_t>(config.first_node + i),
-                                               config.position_limit_mdeg, config.max_velocity_mdeg_s);
+    nodes_[static_cast<std::size_t>(i)].attach(bus, static_cast<std::uint8_t>(config.first_node + i), config);
   }
 }
 

@@ -29,6 +29,9 @@ struct CanopenConfig {
   std::chrono::milliseconds master_heartbeat{20};             ///< master producer period (0 = off)
   std::uint32_t bitrate = 1'000'000;             ///< bit/s, for the bus-load check
   double max_bus_load = 0.8;                     ///< refuse configurations above this worst case
+  /// Joint i's position range in milli-degrees {min, max} that the drive's software limits
+  /// must contain (JointConfig::required_min_mdeg); {0, 0} = not checked.
+  std::array<std::array<std::int32_t, 2>, static_cast<std::size_t>(Dofs)> required_limits_mdeg{};
 };
 
 /// A default configuration for `Dofs` consecutive node ids from `first_node`.
@@ -52,12 +55,21 @@ constexpr BusTraffic bus_traffic(const CanopenConfig<Dofs>& c) noexcept {
   return t;
 }
 
+/// The exchange period as a 0x60C2 value in milliseconds (index -3), 0 when it is not a whole
+/// number of milliseconds from 1 to 255.
+constexpr std::uint8_t interpolation_period_ms(Nanoseconds exchange_period) noexcept {
+  constexpr std::int64_t kMs = 1'000'000;
+  const std::int64_t ns = exchange_period.count();
+  return ns > 0 && ns % kMs == 0 && ns / kMs <= 255 ? static_cast<std::uint8_t>(ns / kMs) : std::uint8_t{0};
+}
+
 /// Checks a configuration: node ids valid and distinct from each other and from the master,
+/// the exchange period whole milliseconds (it is the drives' 0x60C2 interpolation period),
 /// timing consistent, and the worst-case bus load under the limit. Errors: InvalidArgument
 /// (index = offending joint or -1), CapacityExceeded (bus load).
 template <int Dofs>
 Status validate(const CanopenConfig<Dofs>& c) noexcept {
-  if (c.exchange_period.count() <= 0 || c.master_heartbeat.count() < 0) return Error::InvalidArgument;
+  if (interpolation_period_ms(c.exchange_period) == 0 || c.master_heartbeat.count() < 0) return Error::InvalidArgument;
   if (c.joint.master_heartbeat_timeout.count() > 0 &&
       (c.master_heartbeat.count() == 0 || c.joint.master_heartbeat_timeout <= c.master_heartbeat)) {
     return Error::InvalidArgument;
@@ -81,6 +93,7 @@ struct CanopenDiagnostics {
   std::uint32_t syncs_sent = 0;
   std::uint32_t frames_received = 0;
   std::uint32_t frames_ignored = 0;    ///< frames no joint claimed
+  std::uint32_t frames_deferred = 0;   ///< SYNC or heartbeat held back by a full transmit queue
 };
 
 /// Dofs CiA 402 joints on one CAN bus, commanded in velocity (vl or interpolated position).
@@ -102,6 +115,9 @@ class CanopenDrives final : public JointDrives<Dofs, Scalar> {
     for (int i = 0; i < Dofs && config_status_.ok(); ++i) {
       JointConfig jc = config.joint;
       jc.node_id = config.node_ids[static_cast<std::size_t>(i)];
+      jc.interpolation_period_ms = interpolation_period_ms(config.exchange_period);
+      jc.required_min_mdeg = config.required_limits_mdeg[static_cast<std::size_t>(i)][0];
+      jc.required_max_mdeg = config.required_limits_mdeg[static_cast<std::size_t>(i)][1];
       const Status s = joints_[static_cast<std::size_t>(i)].bind(bus, jc);
       if (!s.ok()) config_status_ = Status(s.error(), i);
     }
@@ -175,6 +191,7 @@ class CanopenDrives final : public JointDrives<Dofs, Scalar> {
     if (heartbeat_.due(now)) {
       const Status s = bus_.send(heartbeat_.frame(NmtState::Operational));
       if (!s.ok() && s.error() == Error::BusOff) return bus_off();
+      if (!s.ok() && s.error() == Error::WouldBlock) ++diagnostics_.frames_deferred;
     }
     if (sync_.due(now)) {
       const double period_s = static_cast<double>(config_.exchange_period.count()) * 1e-9;
@@ -184,7 +201,9 @@ class CanopenDrives final : public JointDrives<Dofs, Scalar> {
       }
       propagate_faults();
       const Status s = bus_.send(SyncProducer::frame());
-      if (!s.ok()) {
+      if (!s.ok() && s.error() == Error::WouldBlock) {
+        ++diagnostics_.frames_deferred;  // held back by a full transmit queue, not lost
+      } else if (!s.ok()) {
         if (s.error() == Error::BusOff) return bus_off();
         return s;
       }

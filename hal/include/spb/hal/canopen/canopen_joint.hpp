@@ -34,6 +34,9 @@ enum class JointFault : std::uint8_t {
   EnableTimeout,     ///< Operation Enabled not reached in time
   BusOff,            ///< the bus went bus-off
   SendFailed,        ///< a frame to this node could not be queued
+  NotRemote,         ///< statusword bit 9 (remote) clear: the drive ignores the CAN controlword
+  InternalLimit,     ///< statusword bit 11 (internal limit active) while enabled
+  NmtState,          ///< the node's heartbeats report it is no longer operational
 };
 
 /// Short name of a fault cause (never null).
@@ -55,6 +58,9 @@ enum class JointPhase : std::uint8_t {
 const char* to_string(JointPhase p) noexcept;
 
 /// Settings of one joint. Times are CANopen object values, so whole milliseconds.
+/// Everything the run depends on is written or checked at start-up, the manufacturer and
+/// profile area included: NMT reset communication restores only 0x1000-0x1FFF (CiA 301), so a
+/// value another tool left in 0x200E, 0x604C, 0x60C0 or 0x60C2 would otherwise stay.
 struct JointConfig {
   std::uint8_t node_id = 3;
   std::uint8_t master_node_id = 1;  ///< heartbeat id the node consumes (0x1016:1)
@@ -64,27 +70,65 @@ struct JointConfig {
   std::chrono::milliseconds node_heartbeat{20};            ///< node producer (0x1017); 0 = off
   std::chrono::milliseconds node_heartbeat_timeout{60};    ///< master consumer of the node
   std::chrono::milliseconds master_heartbeat_timeout{60};  ///< node consumer of the master (0x1016:1); 0 = off
-  std::uint8_t sync_timeout_factor = 5;   ///< 0x200E: node quick-stops after this many missed SYNCs
+  /// 0x200E: interpolator cycles (0x60C2 periods) the node may go without a new set-point
+  /// before it quick-stops (>= 1; see README for how well this meaning is sourced).
+  std::uint8_t sync_timeout_factor = 5;
+  /// 0x60C2: interpolation period in ms (value, index -3), the exchange period: the drive
+  /// interpolates each set-point over it (1..255; CanopenDrives sets it).
+  std::uint8_t interpolation_period_ms = 4;
+  /// 0x604C: vl dimension factor, numerator and denominator, as the PRL+ ships it (DCF
+  /// default 1/6000), the scaling under which a vl target is milli-degrees/s. Written in vl.
+  std::int32_t vl_factor_numerator = 1;
+  std::int32_t vl_factor_denominator = 6000;
+  /// 0x6061 after writing 0x6060 is re-read every mode_poll_period until mode_timeout (a
+  /// module may take its time; ros_canopen polls every 20 ms for up to 5 s).
+  std::chrono::milliseconds mode_poll_period{20};
+  std::chrono::milliseconds mode_timeout{5000};
+  std::uint32_t vendor_id = 0;  ///< 0x1018:1 the node must report; 0 = any (read and kept)
+  /// Position range (milli-degrees) the run uses; when min < max, the drive's software limits
+  /// 0x607D must contain it, so that the drive never stops the joint inside the model's range.
+  std::int32_t required_min_mdeg = 0;
+  std::int32_t required_max_mdeg = 0;
   std::uint8_t stale_limit = 3;           ///< consecutive cycles without TPDOs before Fault (>= 1)
   std::uint16_t enable_timeout_cycles = 100;  ///< exchange cycles allowed from NMT start to enabled
 };
 
+/// What a node reported about itself at start-up.
+struct JointIdentity {
+  std::uint32_t vendor_id = 0;       ///< 0x1018:1
+  std::uint32_t product_code = 0;    ///< 0x1018:2
+  std::uint32_t revision = 0;        ///< 0x1018:3 (the PRL+ firmware revision)
+  std::int32_t position_min_mdeg = 0;  ///< 0x607D:1
+  std::int32_t position_max_mdeg = 0;  ///< 0x607D:2
+  std::int16_t extended_status = -1;   ///< Schunk 0x2050, -1 when the module has no such object
+};
+
 /// One SDO step of the configuration sequence: write a value, or read and compare.
 struct SdoStep {
-  enum class Kind : std::uint8_t { Write, Expect };
+  enum class Kind : std::uint8_t {
+    Write,    ///< download `value`
+    Expect,   ///< upload; (read & mask) must equal value
+    AtMost,   ///< upload; the INTEGER32 read must be <= value (signed)
+    AtLeast,  ///< upload; the INTEGER32 read must be >= value (signed)
+    Record,   ///< upload and keep (identity); with `optional`, a missing object is no error
+  };
   Kind kind = Kind::Write;
   std::uint16_t index = 0;
   std::uint8_t sub = 0;
   std::uint8_t size = 0;    ///< bytes written (Write)
   std::uint32_t value = 0;  ///< written, or expected after masking
   std::uint32_t mask = 0xFFFF'FFFFU;
+  bool optional = false;    ///< Record: an abort "object does not exist" skips the step
 };
 
-/// The configuration sequence for a node: identity check, heartbeats, sync timeout, the
-/// CiA 301 PDO mapping sequence (disable, count 0, entries, count, transmission type, enable)
-/// with read-back for RPDO1, TPDO1 and TPDO3, mode selection confirmed by 0x6061, and a final
-/// Shutdown controlword. Returns the number of steps written to `steps`.
-inline constexpr std::size_t kMaxConfigSteps = 64;
+/// The configuration sequence for a node: device type, supported modes and identity
+/// (0x1018, vendor checked when configured), software limits 0x607D against the required
+/// range, Schunk's extended status 0x2050 where it exists, heartbeats, 0x200E, the
+/// interpolation period 0x60C2 and sub-mode 0x60C0 (ip) or the dimension factor 0x604C (vl)
+/// with read-back, the CiA 301 PDO mapping sequence (disable, count 0, entries, count,
+/// transmission type, enable) with read-back for RPDO1, TPDO1 and TPDO3, mode selection
+/// confirmed by 0x6061, and a final Shutdown controlword. Returns the number of steps written.
+inline constexpr std::size_t kMaxConfigSteps = 80;
 std::size_t build_config_sequence(const JointConfig& config, std::array<SdoStep, kMaxConfigSteps>& steps) noexcept;
 
 /// Master side of one joint. Real-time safe: every call is bounded and allocation-free.
@@ -163,6 +207,8 @@ class CanopenJoint {
   [[nodiscard]] std::uint32_t missed_cycles() const noexcept { return misses_; }
   /// Index of the configuration step running (or the number done).
   [[nodiscard]] std::size_t config_step() const noexcept { return step_; }
+  /// What the node reported at start-up (identity, software limits, extended status).
+  [[nodiscard]] const JointIdentity& identity() const noexcept { return identity_; }
 
  private:
   void leave_operation(JointPhase target) noexcept;
@@ -172,6 +218,7 @@ class CanopenJoint {
   void start_step(Nanoseconds now) noexcept;
   void advance_config(Nanoseconds now) noexcept;
   void finish_config(Nanoseconds now) noexcept;
+  bool step_passes(const SdoStep& s, std::uint32_t value) noexcept;
   void on_tpdo1(const CanFrame& f) noexcept;
   void on_tpdo3(const CanFrame& f, Nanoseconds now) noexcept;
   Status send(const CanFrame& f) noexcept;
@@ -183,7 +230,11 @@ class CanopenJoint {
   std::array<SdoStep, kMaxConfigSteps> steps_{};
   std::size_t step_count_ = 0;
   std::size_t step_ = 0;
-  std::uint8_t step_retries_ = 0;
+  Nanoseconds mode_deadline_{0};
+  Nanoseconds retry_at_{0};
+  bool retry_pending_ = false;
+  std::uint8_t nmt_mismatches_ = 0;
+  JointIdentity identity_{};
   JointPhase phase_ = JointPhase::Idle;
   JointFault fault_cause_ = JointFault::None;
   std::uint32_t fault_code_ = 0;

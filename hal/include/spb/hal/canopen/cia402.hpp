@@ -35,6 +35,8 @@ inline constexpr std::uint16_t kWarning = 1U << 7;
 inline constexpr std::uint16_t kRemote = 1U << 9;
 inline constexpr std::uint16_t kTargetReached = 1U << 10;
 inline constexpr std::uint16_t kInternalLimit = 1U << 11;
+/// Bit 12 in interpolated position mode: "ip mode active" (CiA 402 / IEC 61800-7-201).
+inline constexpr std::uint16_t kIpModeActive = 1U << 12;
 }  // namespace statusword
 
 /// Controlword (0x6040) commands and bits.
@@ -47,6 +49,14 @@ inline constexpr std::uint16_t kDisableOperation = 0x0007;
 inline constexpr std::uint16_t kEnableOperation = 0x000F;
 inline constexpr std::uint16_t kFaultReset = 0x0080;  ///< acts on the rising edge of bit 7
 inline constexpr std::uint16_t kHalt = 1U << 8;
+/// Bit 4 in interpolated position mode: "enable ip mode"; without it a drive in Operation
+/// Enabled accepts 0x60C1 set-points and does not move (CiA 402; ros_canopen motor.h
+/// InterpolatedPositionMode, ros_canopen issue #307).
+inline constexpr std::uint16_t kEnableIpMode = 1U << 4;
+/// Bits 4-6 in velocity mode: ramp-function generator enable, unlock, use reference; a
+/// drive with any of them 0 holds the ramp input at zero (CiA 402; ros_canopen motor.h
+/// VelocityMode, golems/socanmatic ds402.c send 0x7F to the PRL+).
+inline constexpr std::uint16_t kVlRampBits = 0x0070;
 }  // namespace controlword
 
 /// Decodes the power state from a statusword (CiA 402 table of state bit patterns).
@@ -70,6 +80,18 @@ enum class OperationMode : std::int8_t {
   Velocity = 2,               ///< "vl": target 0x6042 INT16
   InterpolatedPosition = 7,   ///< "ip": target 0x60C1 sub 1 INT32
 };
+
+/// The operation-mode-specific controlword bits (4-6) that make a drive in Operation Enabled
+/// follow its set-points in mode `m`: 0x10 in ip, 0x70 in vl, none in pp (bit 4 there is
+/// "new set-point", a handshake this master does not use).
+constexpr std::uint16_t mode_controlword_bits(OperationMode m) noexcept {
+  switch (m) {
+    case OperationMode::ProfilePosition: return 0;
+    case OperationMode::Velocity: return controlword::kVlRampBits;
+    case OperationMode::InterpolatedPosition: return controlword::kEnableIpMode;
+  }
+  return 0;
+}
 
 /// Supported-drive-modes bit (0x6502) of a mode.
 constexpr std::uint32_t supported_mode_bit(OperationMode m) noexcept {

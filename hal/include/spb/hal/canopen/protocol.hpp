@@ -25,6 +25,9 @@ inline constexpr std::uint32_t kHeartbeatBase = 0x700;
 
 /// Bit 31 of a PDO COB-ID entry: PDO not valid (disabled).
 inline constexpr std::uint32_t kPdoInvalid = 0x8000'0000U;
+/// Bit 30 of a PDO COB-ID entry: no RTR allowed on this PDO (CiA 301 7.5.2.35). Drives set it
+/// as they like, so a read-back ignores it.
+inline constexpr std::uint32_t kPdoNoRtr = 0x4000'0000U;
 
 /// A PDO mapping entry (CiA 301 0x1600.. / 0x1A00.. sub 1..): object index, sub-index and
 /// length in bits packed as index << 16 | sub << 8 | bits.
@@ -37,6 +40,7 @@ constexpr std::uint32_t pdo_mapping_entry(std::uint16_t index, std::uint8_t sub,
 namespace object {
 inline constexpr std::uint16_t kDeviceType = 0x1000;
 inline constexpr std::uint16_t kDeviceName = 0x1008;
+inline constexpr std::uint16_t kIdentity = 0x1018;  ///< sub 1 vendor, 2 product, 3 revision, 4 serial
 inline constexpr std::uint16_t kConsumerHeartbeat = 0x1016;
 inline constexpr std::uint16_t kProducerHeartbeat = 0x1017;
 inline constexpr std::uint16_t kRpdo1Communication = 0x1400;
@@ -45,7 +49,13 @@ inline constexpr std::uint16_t kTpdo1Communication = 0x1800;
 inline constexpr std::uint16_t kTpdo3Communication = 0x1802;
 inline constexpr std::uint16_t kTpdo1Mapping = 0x1A00;
 inline constexpr std::uint16_t kTpdo3Mapping = 0x1A02;
-inline constexpr std::uint16_t kSyncTimeoutFactor = 0x200E;  ///< Schunk vendor object
+/// Schunk vendor object "sync_timeout_factor" (UNSIGNED8, default 6 in Schunk's PRL+ DCF as
+/// ipa320/schunk_robots ships it): the interpolator cycles a drive may go without new set-point
+/// data before it quick-stops (FZI schunk_canopen_driver, SchunkPowerBallNode.cpp). See README.
+inline constexpr std::uint16_t kSyncTimeoutFactor = 0x200E;
+/// Schunk vendor object "extended_status" (UNSIGNED8, read-only): bit 0 commutation search
+/// completed, bit 1 pseudo-absolute position verified (FZI SchunkPowerBallNode.cpp).
+inline constexpr std::uint16_t kExtendedStatus = 0x2050;
 inline constexpr std::uint16_t kControlword = 0x6040;
 inline constexpr std::uint16_t kStatusword = 0x6041;
 inline constexpr std::uint16_t kVlTargetVelocity = 0x6042;
@@ -55,7 +65,11 @@ inline constexpr std::uint16_t kModesOfOperationDisplay = 0x6061;
 inline constexpr std::uint16_t kPositionActual = 0x6064;
 inline constexpr std::uint16_t kVelocityActual = 0x606C;
 inline constexpr std::uint16_t kSoftwarePositionLimit = 0x607D;
+inline constexpr std::uint16_t kIpSubModeSelect = 0x60C0;  ///< INTEGER16, 0 = linear interpolation
 inline constexpr std::uint16_t kIpDataRecord = 0x60C1;
+/// Interpolation time period: sub 1 value (UNSIGNED8), sub 2 index (INTEGER8, power of ten of
+/// seconds); the PRL+ DCF default is 8 x 10^-3 s.
+inline constexpr std::uint16_t kIpTimePeriod = 0x60C2;
 inline constexpr std::uint16_t kSupportedDriveModes = 0x6502;
 }  // namespace object
 

@@ -2,8 +2,13 @@
 // A virtual arm of Schunk PRL+-like CiA 402 drives on a hal::CanBus, for testing the CANopen
 // master without hardware: boot-up, heartbeat producer and consumer, an SDO server for the
 // objects the master uses, PDO mapping with CiA 301 rules, the power state machine, vl and
-// interpolated-position modes, position limits, sync-timeout quick stop, and velocities
-// integrated into positions at each SYNC. Fault injection per node. Time is passed in.
+// interpolated-position modes, position limits, the 0x200E set-point timeout, and motion
+// integrated at each SYNC. As strict as CiA 402 and Schunk's DCF: no motion in ip without
+// controlword bit 4 (statusword bit 12 reports it), none in vl without bits 4-6; each ip
+// set-point is interpolated over the drive's own 0x60C2 period, so a period other than the
+// SYNC's shows as lag; vl targets are scaled by 0x604C; a new mode shows in 0x6061 only after
+// a delay; objects start from the DCF defaults (0x200E = 6, 0x60C2 = 8 ms, 0x604C = 1/6000)
+// or from a state another tool left. Fault injection per node. Time is passed in.
 
 #include <array>
 #include <cstdint>
@@ -18,8 +23,12 @@ namespace spb::port::sim {
 struct VirtualPrlConfig {
   std::uint8_t first_node = 3;                 ///< node ids first_node .. first_node + nodes - 1
   int nodes = 7;                               ///< 1..VirtualPrlArm::kMaxNodes
-  std::int32_t position_limit_mdeg = 170000;   ///< default software limits +-, milli-degrees
+  std::int32_t position_limit_mdeg = 180000;   ///< default software limits +-, milli-degrees
   std::int32_t max_velocity_mdeg_s = 100000;   ///< IP mode velocity cap, milli-degrees/s
+  hal::Nanoseconds mode_delay{30'000'000};     ///< from writing 0x6060 to 0x6061 showing it
+  /// Power on with what another tool left (ipa's LWA4D setup: 0x604C = 1/24000, 4x the
+  /// shipped scaling; 0x60C2 = 10 ms, cob_robots PR #255; 0x200E = 100) instead of the DCF's.
+  bool left_over = false;
 };
 
 /// One PRL+-like drive. Driven by VirtualPrlArm.
@@ -33,8 +42,8 @@ class VirtualPrlNode {
   VirtualPrlNode(const VirtualPrlNode&) = delete;
   VirtualPrlNode& operator=(const VirtualPrlNode&) = delete;
 
-  /// Attaches to `bus` as node `id` with software limits +-`limit_mdeg`.
-  void attach(hal::CanBus& bus, std::uint8_t id, std::int32_t limit_mdeg, std::int32_t max_velocity) noexcept;
+  /// Attaches to `bus` as node `id` with the limits, delays and power-on state of `config`.
+  void attach(hal::CanBus& bus, std::uint8_t id, const VirtualPrlConfig& config) noexcept;
   /// Powers on at `now`: application and communication reset, boot-up message.
   void power_on(hal::Nanoseconds now) noexcept;
   /// Handles one frame received at `now` (NMT, SYNC, RPDO, SDO, heartbeats of the master).
@@ -73,6 +82,13 @@ class VirtualPrlNode {
   [[nodiscard]] std::uint32_t consumer_heartbeat() const noexcept { return consumer_[0]; }
   [[nodiscard]] std::uint16_t producer_heartbeat_ms() const noexcept { return heartbeat_ms_; }
   [[nodiscard]] std::uint8_t sync_timeout_factor() const noexcept { return sync_timeout_factor_; }
+  /// Interpolation period 0x60C2 (value x 10^index s) in nanoseconds.
+  [[nodiscard]] hal::Nanoseconds interpolation_period() const noexcept;
+  /// vl dimension factor 0x604C, numerator and denominator.
+  [[nodiscard]] std::int32_t vl_factor_numerator() const noexcept { return vl_numerator_; }
+  [[nodiscard]] std::int32_t vl_factor_denominator() const noexcept { return vl_denominator_; }
+  /// Last controlword received (RPDO or SDO).
+  [[nodiscard]] std::uint16_t controlword() const noexcept { return controlword_; }
   /// True once the master's heartbeat was lost (the drive faulted with EMCY 0x8130).
   [[nodiscard]] bool master_heartbeat_lost() const noexcept { return master_lost_; }
   /// Number of sync-timeout quick stops.
@@ -111,15 +127,26 @@ class VirtualPrlNode {
   hal::canopen::Cia402State state_ = hal::canopen::Cia402State::SwitchOnDisabled;
   std::uint16_t controlword_ = 0;
   std::uint16_t applied_controlword_ = 0;
-  std::int8_t mode_ = 2;
+  std::int8_t mode_ = 2;            // active, shown in 0x6061
+  std::int8_t mode_requested_ = 2;  // 0x6060
+  hal::Nanoseconds mode_change_at_{0};
+  hal::Nanoseconds mode_delay_{0};
+  hal::Nanoseconds now_{0};
+  hal::Nanoseconds last_setpoint_{0};
+  bool left_over_ = false;
+  std::uint8_t ip_period_value_ = 8;
+  std::int8_t ip_period_index_ = -3;
+  std::int16_t ip_sub_mode_ = 0;
+  std::int32_t vl_numerator_ = 1;
+  std::int32_t vl_denominator_ = 6000;
   std::int16_t vl_target_ = 0;
   std::int32_t ip_target_ = 0;
   double position_ = 0.0;
   double velocity_ = 0.0;
   bool at_limit_ = false;
-  std::int32_t limit_min_ = -170000;
-  std::int32_t limit_max_ = 170000;
-  std::int32_t default_limit_ = 170000;
+  std::int32_t limit_min_ = -180000;
+  std::int32_t limit_max_ = 180000;
+  std::int32_t default_limit_ = 180000;
   std::int32_t max_velocity_ = 100000;
   std::uint8_t error_register_ = 0;
   std::uint16_t heartbeat_ms_ = 0;
@@ -133,7 +160,6 @@ class VirtualPrlNode {
   bool master_seen_ = false;
   bool master_lost_ = false;
   hal::Nanoseconds last_sync_{0};
-  hal::Nanoseconds sync_period_{0};
   bool sync_seen_ = false;
   bool nmt_start_since_fault_ = true;
   int sync_timeouts_ = 0;
