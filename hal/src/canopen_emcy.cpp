@@ -46,9 +46,9 @@ const char* describe_emcy(std::uint16_t error_code) noexcept {
     case 0x3210: return "DC link over-voltage";
     case 0x3220: return "DC link under-voltage";
     case 0x4310: return "drive temperature too high";
-    case 0x5441: return "enable input (brake/emergency stop) inactive";
+    case 0x5441: return "contact 1 (manufacturer specific)";
     case 0x6320: return "parameter error";
-    case 0x7305: return "incremental encoder fault";
+    case 0x7305: return "incremental sensor 1 fault";
     case 0x8110: return "CAN overrun (objects lost)";
     case 0x8120: return "CAN in error passive mode";
     case emcy_code::kHeartbeat: return "life guard or heartbeat error";
@@ -60,7 +60,7 @@ const char* describe_emcy(std::uint16_t error_code) noexcept {
     case emcy_code::kRpdoTimeout: return "RPDO timeout";
     case 0x8611: return "following error";
     case emcy_code::kPositionLimit: return "position reference limit";
-    case emcy_code::kSyncTimeout: return "SYNC timeout";
+    case emcy_code::kSyncController: return "sync controller";
     default: return emcy_category(error_code);
   }
 }

@@ -214,7 +214,11 @@ bool SdoClient::handle(const CanFrame& f, Nanoseconds now) noexcept {
     case Op::None:
       break;
   }
-  fail(Error::ProtocolError, sdo_abort::kInvalidCommand, true);
+  // The right command specifier for another object is a parameter mismatch, anything else an
+  // unknown command specifier.
+  const bool initiate_reply = (cs & 0xE0U) == kScsUploadInitiate || cs == kScsDownloadInitiate;
+  fail(Error::ProtocolError, initiate_reply && !addressed ? sdo_abort::kParameterIncompatible : sdo_abort::kInvalidCommand,
+       true);
   return true;
 }
 

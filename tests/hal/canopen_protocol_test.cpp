@@ -137,6 +137,9 @@ TEST(Emcy, DecodesCodeRegisterAndVendorBytes) {
   EXPECT_EQ(m->vendor[0], 0xAB);
   EXPECT_EQ(m->vendor[4], 0xCD);
   EXPECT_STREQ(co::describe_emcy(0x2310), "continuous over-current");
+  // CiA 402's table (as FZI's EMCY_DS402.ini lists it): neither is a timeout nor an enable input.
+  EXPECT_STREQ(co::describe_emcy(0x8700), "sync controller");
+  EXPECT_STREQ(co::describe_emcy(0x5441), "contact 1 (manufacturer specific)");
   EXPECT_STREQ(co::describe_emcy(0x8130), "life guard or heartbeat error");
   EXPECT_STREQ(co::describe_emcy(0x4321), "temperature");
   EXPECT_STREQ(co::describe_emcy(0x0000), "error reset or no error");

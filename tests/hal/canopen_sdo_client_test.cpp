@@ -150,9 +150,22 @@ TEST_F(SdoClientTest, WrongToggleAbortsWithToggleCode) {
   EXPECT_EQ(payload(bus.sent.back()), (Bytes{0x80, 0x08, 0x10, 0x00, 0x00, 0x00, 0x03, 0x05}));
 }
 
-TEST_F(SdoClientTest, ResponseForAnotherObjectIsAProtocolError) {
+TEST_F(SdoClientTest, ResponseForAnotherObjectIsAbortedAsAParameterIncompatibility) {
   ASSERT_TRUE(sdo.upload(0x1000, 0x00, now).ok());
   bus.push(frame_of(kResponse, {0x43, 0x01, 0x10, 0x00, 1, 2, 3, 4}));
+  deliver();
+  EXPECT_EQ(sdo.result().error(), Error::ProtocolError);
+  EXPECT_EQ(sdo.abort_code(), abort_code::kParameterIncompatible);
+  EXPECT_EQ(payload(bus.sent.back()), (Bytes{0x80, 0x00, 0x10, 0x00, 0x43, 0x00, 0x04, 0x06}));
+  ASSERT_TRUE(sdo.download_value(0x6060, 0x00, 7, 1, now).ok());
+  bus.push(frame_of(kResponse, {0x60, 0x60, 0x60, 0x01, 0, 0, 0, 0}));  // another sub-index
+  deliver();
+  EXPECT_EQ(sdo.abort_code(), abort_code::kParameterIncompatible);
+}
+
+TEST_F(SdoClientTest, AnUnexpectedCommandSpecifierIsAnInvalidCommand) {
+  ASSERT_TRUE(sdo.upload(0x1000, 0x00, now).ok());
+  bus.push(frame_of(kResponse, {0x60, 0x00, 0x10, 0x00, 0, 0, 0, 0}));  // a download reply
   deliver();
   EXPECT_EQ(sdo.result().error(), Error::ProtocolError);
   EXPECT_EQ(sdo.abort_code(), abort_code::kInvalidCommand);

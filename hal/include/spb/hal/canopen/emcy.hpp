@@ -1,6 +1,8 @@
 #pragma once
 // CiA 301 emergency (EMCY) messages: decoding of the frame a node sends on 0x80 + id, and the
-// meaning of its error code (CiA 301 table 21 plus the CiA 402 drive-specific codes).
+// meaning of its error code (CiA 301 table 21 plus the CiA 402 drive-specific codes, as the
+// FZI schunk_canopen_driver's EMCY_DS402.ini lists them: 0x5441 "contact 1 = manufacturer
+// specific", 0x8700 "sync controller").
 
 #include <cstdint>
 #include <optional>
@@ -37,7 +39,7 @@ inline constexpr std::uint16_t kBusOffRecovered = 0x8140;
 inline constexpr std::uint16_t kProtocol = 0x8200;
 inline constexpr std::uint16_t kPdoLength = 0x8210;
 inline constexpr std::uint16_t kRpdoTimeout = 0x8250;
-inline constexpr std::uint16_t kSyncTimeout = 0x8700;
+inline constexpr std::uint16_t kSyncController = 0x8700;  ///< CiA 402 "sync controller", no timeout
 inline constexpr std::uint16_t kPositionLimit = 0x8612;
 }  // namespace emcy_code
 

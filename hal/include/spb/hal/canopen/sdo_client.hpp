@@ -25,6 +25,9 @@ inline constexpr std::uint32_t kReadOnly = 0x0601'0002U;
 inline constexpr std::uint32_t kNoObject = 0x0602'0000U;
 inline constexpr std::uint32_t kNotMappable = 0x0604'0041U;
 inline constexpr std::uint32_t kPdoTooLong = 0x0604'0042U;
+/// General parameter incompatibility: also what a client sends when a response names another
+/// object than the request (CANopenNode CO_SDOclient.c does the same).
+inline constexpr std::uint32_t kParameterIncompatible = 0x0604'0043U;
 inline constexpr std::uint32_t kLengthMismatch = 0x0607'0010U;
 inline constexpr std::uint32_t kNoSubindex = 0x0609'0011U;
 inline constexpr std::uint32_t kValueRange = 0x0609'0030U;
