@@ -1,6 +1,7 @@
 #include "spb/run_drives.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <cstddef>
 #include <cstdio>
 
@@ -75,9 +76,19 @@ co::CanopenConfig<kLwa4dDofs> run_canopen_config(const RunDriveOptions& options)
   c.joint.node_heartbeat = 50ms;
   c.joint.node_heartbeat_timeout = 500ms;
   c.joint.master_heartbeat_timeout = 300ms;
-  // The drives quick-stop on their own when SYNC stops for about 100 ms.
+  // 0x200E counts interpolation periods (= exchange periods, 0x60C2) without a new set-point
+  // before the drive quick-stops on its own (README): about 100 ms, past the VM's stalls of
+  // tens of ms (FZI raised its 20 to 100 for quick stops during start-up), well inside the
+  // master-heartbeat timeout below.
   const int factor = 100 / options.exchange_ms;
   c.joint.sync_timeout_factor = static_cast<std::uint8_t>(factor < 2 ? 2 : factor);
+  // The drives' software limits 0x607D must leave the model's whole range to the controller.
+  const JointLimits<kLwa4dDofs, double> model = lwa4d_limits<double>();
+  for (int i = 0; i < kLwa4dDofs; ++i) {
+    c.required_limits_mdeg[static_cast<std::size_t>(i)] = {
+        static_cast<std::int32_t>(std::floor(model.lower(i) * co::kMilliDegreesPerRadian<double>)),
+        static_cast<std::int32_t>(std::ceil(model.upper(i) * co::kMilliDegreesPerRadian<double>))};
+  }
   c.joint.stale_limit = static_cast<std::uint8_t>(options.stale_exchanges);
   c.joint.enable_timeout_cycles = static_cast<std::uint16_t>(2000 / options.exchange_ms);
   return c;
@@ -151,14 +162,20 @@ int RunDrives::open_canopen(const RunDriveOptions& options, hal::Clock& clock) {
     drain(clock, 0.05);
     return 1;
   }
-  char text[200];
-  std::snprintf(text, sizeof text,
-                "CANopen CiA 402 in %s mode, nodes %d-%d on %s, exchange every %d ms (bus load %.0f %% worst "
-                "case), enabled in %.0f ms",
-                options.mode == co::OperationMode::Velocity ? "vl" : "interpolated position", options.first_node,
-                options.first_node + kLwa4dDofs - 1, options.iface.c_str(), options.exchange_ms,
-                load.ok() ? load.value().worst_case * 100.0 : 0.0,
-                static_cast<double>((clock.now() - t0).count()) * 1e-6);
+  char text[320];
+  int n = std::snprintf(text, sizeof text,
+                        "CANopen CiA 402 in %s mode, nodes %d-%d on %s, exchange every %d ms (bus load %.0f %% "
+                        "worst case), enabled in %.0f ms; vendor 0x%08X, firmware revisions",
+                        options.mode == co::OperationMode::Velocity ? "vl" : "interpolated position",
+                        options.first_node, options.first_node + kLwa4dDofs - 1, options.iface.c_str(),
+                        options.exchange_ms, load.ok() ? load.value().worst_case * 100.0 : 0.0,
+                        static_cast<double>((clock.now() - t0).count()) * 1e-6,
+                        static_cast<unsigned>(canopen_->joint(0).identity().vendor_id));
+  // The firmware revision (0x1018:3) behind unit quirks such as 0.62's INT16_MIN, per joint.
+  for (int i = 0; i < kLwa4dDofs && n > 0 && static_cast<std::size_t>(n) < sizeof text; ++i) {
+    n += std::snprintf(text + n, sizeof text - static_cast<std::size_t>(n), "%s%u", i == 0 ? " " : ",",
+                       static_cast<unsigned>(canopen_->joint(i).identity().revision));
+  }
   description_ = text;
   return -1;
 }

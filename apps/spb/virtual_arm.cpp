@@ -32,8 +32,12 @@ using Clock = std::chrono::steady_clock;
 
 constexpr const char* kUsage =
     "usage: spb virtual-arm --iface IFACE [--nodes N] [--first-node ID] [--duration S]\n"
-    "                       [--initial-deg A,B,...] [--fault-clock start|enabled] [--rt] [FAULT...]\n"
+    "                       [--initial-deg A,B,...] [--fault-clock start|enabled] [--rt]\n"
+    "                       [--mode-delay-ms MS] [--left-over] [FAULT...]\n"
     "Simulates PRL+-like CiA 402 drives (node ids ID..ID+N-1, default 3..9) on IFACE.\n"
+    "--mode-delay-ms: time from writing 0x6060 until 0x6061 shows the mode (default 30).\n"
+    "--left-over: power on with what another tool left (0x604C = 1/24000, 0x60C2 = 10 ms,\n"
+    "0x200E = 100) instead of the DCF's defaults.\n"
     "--initial-deg sets the joints' starting positions in degrees (default all 0).\n"
     "--rt locks memory and runs SCHED_FIFO priority 70 (below spb run --rt), as drive firmware\n"
     "would not be starved by the host; a failed step is reported and the arm runs anyway.\n"
@@ -172,6 +176,10 @@ int virtual_arm_main(int argc, char** argv) {
       rt = true;
       continue;
     }
+    if (std::strcmp(a, "--left-over") == 0) {
+      config.left_over = true;
+      continue;
+    }
     if (i + 1 >= argc) {
       std::fprintf(stderr, "spb virtual-arm: %s needs a value\n%s", a, kUsage);
       return 2;
@@ -215,6 +223,13 @@ int virtual_arm_main(int argc, char** argv) {
         if (*e != ',') return bad("expected comma-separated degrees");
         p = e + 1;
       }
+      continue;
+    }
+    if (std::strcmp(a, "--mode-delay-ms") == 0) {
+      double ms = 0.0;
+      const char* e = nullptr;
+      if (!parse_number(v, ms, &e) || *e != '\0' || ms > 10000.0) return bad("expected 0..10000 ms");
+      config.mode_delay = std::chrono::duration_cast<hal::Nanoseconds>(std::chrono::duration<double, std::milli>(ms));
       continue;
     }
     if (std::strcmp(a, "--duration") == 0) {

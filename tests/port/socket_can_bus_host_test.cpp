@@ -329,6 +329,42 @@ TEST(TxBacklog, NewerSetpointReplacesOlderAndGoesLast) {
   EXPECT_TRUE(b.empty());
 }
 
+TEST(TxBacklog, CommandsSharingAnIdentifierAreAllKeptInOrder) {
+  // CiA 301 NMT: one identifier (0x000) for every node, the node in byte 1. The hand-back at
+  // exit sends seven of them at once; a full txqueue must not turn them into one.
+  lx::TxBacklog b;
+  for (std::uint8_t node = 3; node <= 9; ++node) {
+    CanFrame nmt;
+    nmt.len = 2;
+    nmt.data[0] = 0x82;
+    nmt.data[1] = node;
+    EXPECT_EQ(b.push(nmt, Nanoseconds{node}, true), 0U) << "node " << int{node};
+  }
+  ASSERT_EQ(b.size(), 7U);
+  EXPECT_EQ(b.expire(Nanoseconds{1'000'000'000}, Nanoseconds{2'000'000}), 0U) << "a command does not go stale";
+  for (std::uint8_t node = 3; node <= 9; ++node) {
+    EXPECT_EQ(b.front().data[1], node);
+    b.pop_front();
+  }
+}
+
+TEST(TxBacklog, AFullBacklogDropsASetpointBeforeACommand) {
+  lx::TxBacklog b;
+  CanFrame command;
+  command.len = 2;
+  for (std::size_t i = 0; i + 1 < lx::TxBacklog::kCapacity; ++i) EXPECT_EQ(b.push(command, Nanoseconds{0}, true), 0U);
+  CanFrame setpoint;
+  setpoint.id = 0x203;
+  EXPECT_EQ(b.push(setpoint, Nanoseconds{1}), 0U);
+  EXPECT_EQ(b.push(command, Nanoseconds{2}, true), 1U);  // full: the set-point goes
+  std::size_t commands = 0;
+  while (!b.empty()) {
+    commands += b.front().id == 0 ? 1U : 0U;
+    b.pop_front();
+  }
+  EXPECT_EQ(commands, lx::TxBacklog::kCapacity);
+}
+
 TEST(TxBacklog, RandomOperationsConserveFrames) {
   std::mt19937 rng(5);
   lx::TxBacklog b;
@@ -354,7 +390,7 @@ TEST(TxBacklog, RandomOperationsConserveFrames) {
       default: {
         CanFrame f;
         f.id = static_cast<std::uint32_t>(rng() % 40);
-        dropped += b.push(f, now);
+        dropped += b.push(f, now, f.id == 0);  // identifier 0 as a command (NMT)
         ++pushed;
       }
     }
@@ -364,7 +400,7 @@ TEST(TxBacklog, RandomOperationsConserveFrames) {
       lx::TxBacklog copy = b;
       std::array<bool, 40> seen{};
       while (!copy.empty()) {
-        ASSERT_FALSE(seen[copy.front().id]) << "one frame per identifier";
+        ASSERT_TRUE(copy.front().id == 0 || !seen[copy.front().id]) << "one set-point per identifier";
         seen[copy.front().id] = true;
         copy.pop_front();
       }

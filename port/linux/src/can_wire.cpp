@@ -225,20 +225,22 @@ hal::Nanoseconds monotonic_receive_time(hal::Nanoseconds mono_now, hal::Nanoseco
   return t;
 }
 
-std::uint32_t TxBacklog::push(const hal::CanFrame& frame, hal::Nanoseconds now) noexcept {
+std::uint32_t TxBacklog::push(const hal::CanFrame& frame, hal::Nanoseconds now, bool command) noexcept {
   std::uint32_t dropped = 0;
-  for (std::size_t i = 0; i < size_; ++i) {
-    if (same_message(items_[i].frame, frame)) {
+  for (std::size_t i = 0; i < size_ && !command; ++i) {
+    if (!items_[i].command && same_message(items_[i].frame, frame)) {
       erase(i);
       dropped = 1;
       break;
     }
   }
   if (dropped == 0 && size_ == kCapacity) {
-    erase(0);
+    std::size_t victim = 0;
+    while (victim < size_ && items_[victim].command) ++victim;
+    erase(victim < size_ ? victim : 0);
     dropped = 1;
   }
-  items_[size_] = Item{frame, now};
+  items_[size_] = Item{frame, now, command};
   ++size_;
   return dropped;
 }
@@ -248,7 +250,7 @@ std::uint32_t TxBacklog::expire(hal::Nanoseconds now, hal::Nanoseconds max_age) 
   std::uint32_t dropped = 0;
   std::size_t i = 0;
   while (i < size_) {
-    if (items_[i].queued < cutoff) {
+    if (!items_[i].command && items_[i].queued < cutoff) {
       erase(i);
       ++dropped;
     } else {

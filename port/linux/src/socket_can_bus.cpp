@@ -106,6 +106,10 @@ Status SocketCanBus::open(const SocketCanConfig& config) noexcept {
     return fail_open(Error::InvalidArgument, "interface name must be 1 to %d characters",
                      IFNAMSIZ - 1);
   }
+  if (config.command_count > config.commands.size()) {
+    return fail_open(Error::InvalidArgument, "%zu command filters given, at most %zu", config.command_count,
+                     config.commands.size());
+  }
   if (config.filter_count > SocketCanConfig::kMaxFilters) {
     return fail_open(Error::InvalidArgument, "%zu filters given, at most %zu",
                      config.filter_count, SocketCanConfig::kMaxFilters);
@@ -218,6 +222,9 @@ Status SocketCanBus::open(const SocketCanConfig& config) noexcept {
   fd_ = s;
   fd_frames_ = config.fd;
   stale_after_ = config.stale_after;
+  close_flush_ = config.close_flush;
+  commands_ = config.commands;
+  command_count_ = config.command_count;
   kernel_drops_ = 0;
   last_rx_ = hal::Nanoseconds{0};
   status_ = hal::BusStatus{};
@@ -228,8 +235,19 @@ Status SocketCanBus::open(const SocketCanConfig& config) noexcept {
   return {};
 }
 
+Status SocketCanBus::drain(hal::Nanoseconds budget) noexcept {
+  const hal::Nanoseconds end = read_clock(CLOCK_MONOTONIC) + budget;
+  for (;;) {
+    const Status s = flush();
+    if (s.ok() || s.error() != Error::WouldBlock || read_clock(CLOCK_MONOTONIC) >= end) return s;
+    const timespec pause{0, 1'000'000};
+    nanosleep(&pause, nullptr);
+  }
+}
+
 void SocketCanBus::close() noexcept {
   if (fd_ >= 0) {
+    if (!backlog_.empty()) (void)drain(close_flush_);
     drop(backlog_.clear());
     ::close(fd_);
     fd_ = -1;
@@ -319,7 +337,9 @@ Status SocketCanBus::do_send(const hal::CanFrame& frame) noexcept {
       case WriteOutcome::Full: break;
     }
   }
-  drop(backlog_.push(frame, read_clock(CLOCK_MONOTONIC)));
+  bool command = false;
+  for (std::size_t i = 0; i < command_count_; ++i) command = command || filter_accepts(commands_[i], frame);
+  drop(backlog_.push(frame, read_clock(CLOCK_MONOTONIC), command));
   return Error::WouldBlock;
 }
 

@@ -147,19 +147,23 @@ Result<KernelFilter> to_kernel_filter(const CanFilter& filter) noexcept;
                                                       hal::Nanoseconds real_stamp,
                                                       hal::Nanoseconds previous) noexcept;
 
-/// Frames that could not be written yet (transmit queue full), oldest first, bounded. A newer
-/// frame for the same identifier replaces (drops) the older one and goes to the back; when
-/// full the oldest is dropped; frames older than the age limit are dropped. Each operation
-/// returns how many frames it dropped, so nothing is lost silently and no superseded
-/// (stale) setpoint is ever handed out.
+/// Frames that could not be written yet (transmit queue full), oldest first, bounded. Two
+/// kinds: a set-point (the default) is replaced (dropped) by a newer frame for the same
+/// identifier, which goes to the back, and expires after the age limit; a command (`command`
+/// true: an NMT or SDO request, say) is never replaced nor expired, since several commands
+/// share an identifier (every CiA 301 NMT frame uses 0x000) and each must arrive. When full,
+/// the oldest set-point is dropped, or the oldest command if there is none. Each operation
+/// returns how many frames it dropped, so nothing is lost silently and no superseded (stale)
+/// setpoint is ever handed out.
 class TxBacklog {
  public:
   static constexpr std::size_t kCapacity = 16;  ///< frames held at most
 
-  /// Appends `frame` queued at `now`, dropping the older frame of the same identifier and
-  /// format, or the oldest when full. Returns the number dropped (0 or 1).
-  std::uint32_t push(const hal::CanFrame& frame, hal::Nanoseconds now) noexcept;
-  /// Drops frames queued before `now - max_age`. Returns the number dropped.
+  /// Appends `frame` queued at `now`; a set-point drops the older set-point of the same
+  /// identifier and format; when full the oldest set-point (else command) is dropped. Returns
+  /// the number dropped (0 or 1).
+  std::uint32_t push(const hal::CanFrame& frame, hal::Nanoseconds now, bool command = false) noexcept;
+  /// Drops set-points queued before `now - max_age` (commands stay). Returns the number dropped.
   std::uint32_t expire(hal::Nanoseconds now, hal::Nanoseconds max_age) noexcept;
   /// Drops everything (bus-off, close). Returns the number dropped.
   std::uint32_t clear() noexcept;
@@ -174,6 +178,7 @@ class TxBacklog {
   struct Item {
     hal::CanFrame frame;
     hal::Nanoseconds queued{0};
+    bool command = false;
   };
   void erase(std::size_t index) noexcept;
   std::array<Item, kCapacity> items_{};

@@ -24,7 +24,13 @@ struct SocketCanConfig {
   bool confirm_transmit = false;   ///< count own frames coming back as confirmation
   std::uint32_t error_classes = wire::kErrMask;  ///< error frames to receive (CAN_RAW_ERR_FILTER)
   int receive_buffer_bytes = 0;    ///< SO_RCVBUF; 0 keeps the kernel default
-  hal::Nanoseconds stale_after{2'000'000};  ///< a frame not written by then is dropped
+  hal::Nanoseconds stale_after{2'000'000};  ///< a set-point not written by then is dropped
+  /// Frames that are commands, held back in order and never replaced or expired (TxBacklog):
+  /// by default the CiA 301 NMT frames (0x000, one id for every node) and SDO requests
+  /// (0x600-0x67F).
+  std::array<CanFilter, 4> commands{{{0x000, 0x7FF, false, RtrMatch::DataOnly}, {0x600, 0x780, false, RtrMatch::DataOnly}}};
+  std::size_t command_count = 2;   ///< filters in use in `commands`
+  hal::Nanoseconds close_flush{100'000'000};  ///< close() keeps writing held-back frames this long
 };
 
 /// Counters beyond hal::BusStatus, cumulative since open.
@@ -39,9 +45,10 @@ struct SocketCanCounters {
 
 /// A CAN_RAW socket bound to one interface. Not copyable; open() once, then send/receive
 /// from one thread. Allocate statically; no heap. send(): a frame the kernel refuses (ENOBUFS,
-/// EAGAIN) is held in a TxBacklog and WouldBlock returned; a newer frame for the same
-/// identifier replaces it, and it is dropped (counted in tx_dropped) when older than
-/// stale_after, on overflow of the backlog, or at bus-off. receive(): returns BusOff once
+/// EAGAIN: a full txqueue) is held in a TxBacklog and WouldBlock returned; a set-point is
+/// replaced by a newer frame for the same identifier and dropped (counted in tx_dropped) when
+/// older than stale_after; a command (SocketCanConfig::commands) waits its turn. Both are
+/// dropped on overflow of the backlog or at bus-off; close() first writes what is held back. receive(): returns BusOff once
 /// when an error frame says the controller went bus-off; send() then returns BusOff until a
 /// restart error frame, after which status().restart_count has grown: re-initialise the peers.
 /// Receive-queue drops (SO_RXQ_OVFL) are counted when the next frame is read.
@@ -56,8 +63,13 @@ class SocketCanBus final : public hal::CanBus {
   /// (name empty or too long, not a CAN interface, bad filter, already open), IoError.
   /// error_message() then says what failed in words.
   Status open(const SocketCanConfig& config) noexcept;
-  /// Closes the socket; pending frames are dropped and counted. Safe when not open.
+  /// Writes what the backlog holds for up to close_flush (so a last command such as an NMT
+  /// reset reaches the bus), then closes the socket; frames still held are dropped and
+  /// counted. Safe when not open. Not real-time safe (sleeps).
   void close() noexcept;
+  /// Writes held-back frames until none is left or `budget` has passed, sleeping 1 ms
+  /// while the transmit queue is full. Not real-time safe. Errors: as flush().
+  Status drain(hal::Nanoseconds budget) noexcept;
   [[nodiscard]] bool is_open() const noexcept { return fd_ >= 0; }
   /// The socket descriptor, for poll()/epoll outside the real-time loop; -1 when closed.
   [[nodiscard]] int native_handle() const noexcept { return fd_; }
@@ -90,6 +102,9 @@ class SocketCanBus final : public hal::CanBus {
   int fd_ = -1;
   bool fd_frames_ = false;
   hal::Nanoseconds stale_after_{0};
+  hal::Nanoseconds close_flush_{0};
+  std::array<CanFilter, 4> commands_{};
+  std::size_t command_count_ = 0;
   std::uint32_t kernel_drops_ = 0;
   hal::Nanoseconds last_rx_{0};
   hal::BusStatus status_{};
