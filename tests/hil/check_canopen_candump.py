@@ -3,9 +3,13 @@
 
 Checks, per node: NMT reset communication, boot-up, SDO requests each answered before the
 next and never aborted, the CiA 301 PDO mapping order (disable, count 0, entries, count,
-enable) with the expected entries, NMT start after the last SDO; then the SYNC period, and
-the PDO lengths and contents (controlwords, statuswords, mode display). Exit 0 when all
-hold, 1 with one line per failure otherwise. With --released, also the end of the session:
+enable) with the expected entries, the objects that survive NMT reset communication written
+(0x200E; 0x60C2 = the SYNC period in ms; 0x604C = 1/6000 in vl), NMT start after the last
+SDO; then the SYNC period, and the PDO lengths and contents: controlwords, statuswords, mode
+display, and the mode's own controlword once the drive is enabled (CiA 402: 0x1F in ip, bit
+4 "enable ip mode"; 0x7F in vl, bits 4-6 the ramp generator), an ip target that holds the
+actual position until the drive reports "ip mode active" (statusword bit 12). Exit 0 when
+all hold, 1 with one line per failure otherwise. With --released, also the end of the session:
 after the last SYNC every node is sent NMT reset communication and boots up, the master
 sends that node nothing more, and no node reports an EMCY error (a heartbeat loss) in the
 rest of the log. Written from the CiA 301/402 texts, not from
@@ -20,7 +24,13 @@ EXPECTED_MAPPING = {
     0x1A00: (0x1800, 0x180, [0x60410010, 0x60610008]),
     0x1A02: (0x1802, 0x380, [0x60640020, 0x606C0020]),
 }
-CONTROLWORDS = {0x0000, 0x0002, 0x0006, 0x0007, 0x000F, 0x010F, 0x0080}
+# The state machine's commands (CiA 402), then the words that run each mode.
+CONTROLWORDS = {0x0000, 0x0002, 0x0006, 0x0007, 0x000F, 0x0080}
+RUN_CONTROLWORD = {7: 0x001F, 2: 0x007F}
+HALT = 0x0100
+# RPDOs in enable-operation form without the mode's bits tolerated after the first Operation
+# Enabled statusword: the master's exchange may have gone out just before it read that TPDO.
+GRACE_RPDOS = 2
 
 
 def parse(path):
@@ -44,7 +54,7 @@ def le(b):
     return int.from_bytes(b, "little")
 
 
-def check_node(frames, node, failures):
+def check_node(frames, node, failures, sync_period_ms):
     def fail(msg):
         failures.append(f"node {node}: {msg}")
 
@@ -80,9 +90,17 @@ def check_node(frames, node, failures):
         expected += [(mapping, 0, len(entries)), (comm, 2, 1), (comm, 1, base + node)]
         if seq != expected:
             fail(f"PDO {mapping:04x} sequence {[(hex(i), s, hex(v)) for i, s, v in seq]} != CiA 301 order")
-    if (0x6060, 0, 2) not in writes and (0x6060, 0, 7) not in writes:
-        fail("mode of operation never written")
-    return start
+    mode = next((v for (i, s, v) in writes if (i, s) == (0x6060, 0)), None)
+    if mode not in (2, 7):
+        fail(f"mode of operation {mode} written, expected 2 (vl) or 7 (ip)")
+    if not any((i, s) == (0x200E, 0) for (i, s, v) in writes):
+        fail("0x200E (sync timeout factor) never written: another tool's value would stay")
+    period = round(sync_period_ms)
+    if (0x60C2, 1, period) not in writes or (0x60C2, 2, 0xFD) not in writes:
+        fail(f"0x60C2 not written as {period} x 10^-3 s, the SYNC period")
+    if mode == 2 and ((0x604C, 1, 1) not in writes or (0x604C, 2, 6000) not in writes):
+        fail("0x604C not written as the shipped 1/6000 in vl")
+    return start, mode
 
 
 def check_release(frames, nodes, failures):
@@ -124,7 +142,11 @@ def main():
     nodes = range(lo, hi + 1)
     frames = parse(args.log)
     failures = []
-    starts = [check_node(frames, n, failures) for n in nodes]
+    modes = {}
+    for n in nodes:
+        result = check_node(frames, n, failures, args.sync_period_ms)
+        if result is not None:
+            modes[n] = result[1]
     syncs = [t for t, c, d in frames if c == 0x080 and len(d) == 0]
     if len(syncs) < 100:
         failures.append(f"only {len(syncs)} SYNC frames")
@@ -149,18 +171,34 @@ def main():
     if args.released:
         check_release(frames, nodes, failures)
     enabled = {n: False for n in nodes}
+    ip_active = {n: False for n in nodes}
+    position = {n: None for n in nodes}
+    bare = {n: 0 for n in nodes}
+    ran = {n: False for n in nodes}
     for t, cob, d in frames:
         n = cob & 0x7F
         if n not in enabled:
             continue
         kind = cob & 0x780
         if kind == 0x200:
+            cw = le(d[0:2]) if len(d) == 8 else None
+            run = RUN_CONTROLWORD.get(modes.get(n))
             if len(d) != 8:
                 failures.append(f"RPDO of node {n} has {len(d)} bytes")
-            elif le(d[0:2]) not in CONTROLWORDS:
-                failures.append(f"RPDO of node {n}: controlword {le(d[0:2]):04x}")
+            elif cw not in CONTROLWORDS and cw not in (run, (run or 0) | HALT):
+                failures.append(f"RPDO of node {n}: controlword {cw:04x} (mode {modes.get(n)})")
             elif not enabled[n] and le(d[2:4]) != 0:
                 failures.append(f"node {n}: non-zero vl target before Operation Enabled")
+            else:
+                ran[n] = ran[n] or cw in (run, (run or 0) | HALT)
+                if enabled[n] and cw in (0x000F, 0x010F):
+                    bare[n] += 1
+                    if bare[n] == GRACE_RPDOS + 1:
+                        failures.append(f"node {n}: enabled but controlword {cw:04x} lacks the mode's bits "
+                                        f"({run:04x} expected)")
+                target = int.from_bytes(d[4:8], "little", signed=True)
+                if modes.get(n) == 7 and not ip_active[n] and position[n] is not None and target != position[n]:
+                    failures.append(f"node {n}: ip target {target} before 'ip mode active', position {position[n]}")
         elif kind == 0x180:
             if len(d) != 3:
                 failures.append(f"TPDO1 of node {n} has {len(d)} bytes")
@@ -170,11 +208,18 @@ def main():
                 enabled[n] = True
                 if d[2] not in (2, 7):
                     failures.append(f"node {n}: enabled with mode display {d[2]}")
-        elif kind == 0x380 and len(d) != 8:
-            failures.append(f"TPDO3 of node {n} has {len(d)} bytes")
+            ip_active[n] = sw & 0x6F == 0x27 and bool(sw & 0x1000)
+        elif kind == 0x380:
+            if len(d) != 8:
+                failures.append(f"TPDO3 of node {n} has {len(d)} bytes")
+            else:
+                position[n] = int.from_bytes(d[0:4], "little", signed=True)
     for n, e in enabled.items():
         if not e:
             failures.append(f"node {n} never reported Operation Enabled")
+        elif not ran[n]:
+            failures.append(f"node {n} was never sent its mode's controlword "
+                            f"{RUN_CONTROLWORD.get(modes.get(n), 0):04x}")
     for f in failures[:50]:
         print("FAIL", f)
     print(f"{len(frames)} frames checked, {len(failures)} failures")

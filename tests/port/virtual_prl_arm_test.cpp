@@ -5,7 +5,11 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <functional>
 #include <limits>
+#include <string>
 #include <memory>
 #include <random>
 #include <vector>
@@ -672,6 +676,63 @@ TEST(VirtualPrlDrive, SetpointTimeout0x200ECountsInterpolationPeriodsWithoutANew
   d.step(kExchange + 1ms);
   EXPECT_EQ(d.node().sync_timeouts(), 1);
   EXPECT_NE(d.node().drive_state(), co::Cia402State::OperationEnabled);
+}
+
+// A whole session (start-up, motion, disable, hand-back) recorded from a third endpoint in
+// `candump -L` form; `rewrite` may alter the frames before they are written.
+std::string record_session(co::OperationMode mode, const std::string& name,
+                           const std::function<void(spb::hal::CanFrame&)>& rewrite) {
+  Rig rig(lwa4_config(mode));
+  spb::hal::CanBus& recorder = rig.net->endpoint(2);
+  const std::string path = testing::TempDir() + name;
+  std::FILE* out = std::fopen(path.c_str(), "w");
+  EXPECT_NE(out, nullptr);
+  if (out == nullptr) return path;
+  auto run = [&](Nanoseconds d) {
+    const Nanoseconds end = rig.now + d;
+    while (rig.now < end) {
+      rig.step(kControlPeriod);
+      spb::hal::CanFrame f;
+      while (recorder.receive(f).value()) {
+        rewrite(f);
+        std::fprintf(out, "(%.6f) vcan0 %03X#", static_cast<double>(rig.now.count()) * 1e-9, static_cast<unsigned>(f.id));
+        for (std::uint8_t i = 0; i < f.len; ++i) std::fprintf(out, "%02X", f.data[i]);
+        std::fputc('\n', out);
+      }
+    }
+  };
+  EXPECT_TRUE(rig.drives->enable().ok());
+  run(kStartupBudget);
+  EXPECT_EQ(rig.drives->status().state, DriveState::Enabled);
+  EXPECT_TRUE(rig.drives->command_velocity(moving_command() * 0.5).ok());
+  run(600ms);
+  rig.drives->disable();
+  run(20ms);
+  EXPECT_TRUE(rig.drives->release().ok());
+  run(400ms);
+  std::fclose(out);
+  return path;
+}
+
+int independent_check(const std::string& log) {
+  const std::string command = "python3 " + std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py " + log +
+                              " --nodes 3-9 --sync-period-ms 4 --released > " + log + ".out 2>&1";
+  return std::system(command.c_str());
+}
+
+TEST(VirtualPrlArm, TheBusLogOfASessionPassesTheIndependentCheckerInBothModes) {
+  const auto keep = [](spb::hal::CanFrame&) {};
+  EXPECT_EQ(independent_check(record_session(co::OperationMode::InterpolatedPosition, "/ip.log", keep)), 0);
+  EXPECT_EQ(independent_check(record_session(co::OperationMode::Velocity, "/vl.log", keep)), 0);
+}
+
+TEST(VirtualPrlArm, TheIndependentCheckerRefusesAnEnabledDriveWithoutItsModesBits) {
+  // What spb sent before: 0x000F in Operation Enabled, in either mode.
+  const auto bare = [](spb::hal::CanFrame& f) {
+    if ((f.id & 0x780U) == co::kRpdo1Base && (co::get_u16(&f.data[0]) & 0xFF8FU) == 0x000FU) co::put_u16(&f.data[0], 0x000F);
+  };
+  EXPECT_NE(independent_check(record_session(co::OperationMode::InterpolatedPosition, "/ip-bare.log", bare)), 0);
+  EXPECT_NE(independent_check(record_session(co::OperationMode::Velocity, "/vl-bare.log", bare)), 0);
 }
 
 TEST(VirtualPrlArm, SdoClientReadsTheDeviceNameSegmented) {
