@@ -53,9 +53,10 @@ co::CanopenConfig<kDofs> hil_config() {
 }
 
 struct Master {
-  Master() {
+  explicit Master(const char* iface = kIface, co::CanopenConfig<kDofs> config = hil_config())
+      : drives(bus, config) {
     spb::port::linux_::SocketCanConfig cfg;
-    cfg.interface = kIface;
+    cfg.interface = iface;
     open_status = bus.open(cfg);
   }
   // Runs the 1 kHz loop for `duration`, calling `each` after every update.
@@ -81,6 +82,17 @@ struct Master {
   Nanoseconds now() const {
     return std::chrono::duration_cast<Nanoseconds>(std::chrono::steady_clock::now() - start);
   }
+  // The next measurement that is valid (every joint's TPDOs of one exchange arrived), with the
+  // loop still running: a read at an arbitrary instant can catch one stale exchange in the VM
+  // (issue 16 item 7). Waits at most `budget` (a stall guard; the caller asserts validity).
+  spb::hal::JointDrives<kDofs, double>::Measurement next_valid_read(Nanoseconds budget = 500ms) {
+    auto m = drives.read();
+    run(budget, [&] {
+      m = drives.read();
+      return m.valid;
+    });
+    return m;
+  }
   bool enable(Nanoseconds budget) {
     EXPECT_TRUE(drives.enable().ok());
     run(budget, [&] { return drives.status().state == DriveState::Enabled; });
@@ -99,13 +111,13 @@ struct Master {
 
   spb::port::linux_::SocketCanBus bus;
   spb::Status open_status;
-  co::CanopenDrives<kDofs> drives{bus, hil_config()};
+  co::CanopenDrives<kDofs> drives;
   std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
 };
 
 struct Arm {
-  explicit Arm(std::vector<std::string> faults) {
-    std::vector<std::string> args = {std::string(SPB_BINARY_DIR) + "/apps/spb", "virtual-arm", "--iface", kIface,
+  explicit Arm(std::vector<std::string> faults, const char* iface = kIface) {
+    std::vector<std::string> args = {std::string(SPB_BINARY_DIR) + "/apps/spb", "virtual-arm", "--iface", iface,
                                      "--duration", "60"};
     args.insert(args.end(), faults.begin(), faults.end());
     pid = spawn_process(args);
@@ -139,7 +151,8 @@ TEST_F(CanopenHil, StartsTracksAndTheCandumpLogPassesTheIndependentCheck) {
     ASSERT_TRUE(m.enable(5s)) << m.describe(0);
     std::printf("start-up to Operation Enabled: %.1f ms\n", static_cast<double>((m.now() - t0).count()) * 1e-6);
     m.run(50ms);
-    const auto before = m.drives.read();
+    const auto before = m.next_valid_read();
+    ASSERT_TRUE(before.valid);
     ASSERT_TRUE(m.drives.command_velocity(command()).ok());
     const Nanoseconds t1 = m.now();
     int invalid = 0;
@@ -148,9 +161,9 @@ TEST_F(CanopenHil, StartsTracksAndTheCandumpLogPassesTheIndependentCheck) {
       return m.drives.status().state != DriveState::Enabled;
     });
     ASSERT_EQ(m.drives.status().state, DriveState::Enabled) << m.describe(0);
+    const auto after = m.next_valid_read();
+    ASSERT_TRUE(after.valid) << "no complete exchange in 500 ms while enabled";
     const double elapsed = static_cast<double>((m.now() - t1).count()) * 1e-9;
-    const auto after = m.drives.read();
-    ASSERT_TRUE(after.valid);
     for (int i = 0; i < kDofs; ++i) {
       // One or two exchange periods of latency at either end, on a jittery emulated clock.
       EXPECT_NEAR(after.position(i) - before.position(i), command()(i) * elapsed, std::abs(command()(i)) * 0.03 + 2e-3)
@@ -308,6 +321,55 @@ TEST_F(CanopenHil, MasterHeartbeatLossStopsTheDrives) {
   EXPECT_EQ(m.drives.status().fault_code, co::emcy_code::kHeartbeat);
   for (int i = 0; i < kDofs; ++i) EXPECT_EQ(m.drives.joint(i).last_emcy().error_code, co::emcy_code::kHeartbeat) << i;
   ASSERT_TRUE(m.enable(5s));
+}
+
+// The exchange period one bus sustains, measured over the two emulated SJA1000 controllers of
+// the VM (can0: this master, can1: the virtual arm; a txqueue of 10 frames, ENOBUFS when
+// full): per period, one second of tracking, and how many SYNCs went out of those due, how
+// many reads were stale, how often the txqueue was full and how many frames were lost. The
+// emulation has no bit timing (a frame is on the other controller at once), so this measures
+// the host path (kernel queue, interrupts, both processes), not the 1 Mbit/s wire, which
+// validate() bounds by its worst-case load. Reported, not judged (no timing assertions),
+// except that nothing is lost and no joint faults at the period spb run uses.
+TEST(CanopenSja1000, ExchangePeriodOneBusSustains) {
+  if (!spb::test::has_interface("can0") || !spb::test::has_interface("can1")) {
+    GTEST_SKIP() << "no can0/can1: run through scripts/vm/hil-run (QEMU kvaser_pci)";
+  }
+  std::printf("period  SYNCs sent/due  stale reads  txqueue full  frames lost  faults\n");
+  for (const int ms : {1, 2, 4}) {
+    Arm arm({}, "can1");
+    auto config = hil_config();
+    config.exchange_period = std::chrono::milliseconds(ms);
+    config.max_bus_load = 2.0;  // measure beyond what validate() accepts at 1 Mbit/s
+    Master m("can0", config);
+    ASSERT_TRUE(m.open_status.ok()) << m.bus.error_message();
+    if (!m.enable(5s)) {
+      std::printf("%4d ms  start-up failed: %s\n", ms, m.describe(0).c_str());
+      continue;
+    }
+    ASSERT_TRUE(m.drives.command_velocity(command()).ok());
+    const std::uint32_t syncs0 = m.drives.diagnostics().syncs_sent;
+    const Nanoseconds t0 = m.now();
+    int stale = 0;
+    int cycles = 0;
+    m.run(1s, [&] {
+      ++cycles;
+      stale += m.drives.read().valid ? 0 : 1;
+      return m.drives.status().state == DriveState::Fault;
+    });
+    const double due = static_cast<double>((m.now() - t0).count()) / (ms * 1e6);
+    const bool faulted = m.drives.status().state == DriveState::Fault;
+    std::printf("%4d ms  %6u/%-6.0f  %5d/%-5d  %12u  %11u  %s\n", ms, m.drives.diagnostics().syncs_sent - syncs0, due,
+                stale, cycles, m.bus.counters().tx_would_block, m.bus.status().tx_dropped,
+                faulted ? m.describe(m.drives.status().fault_joint).c_str() : "none");
+    if (ms == 4) {
+      EXPECT_FALSE(faulted) << m.describe(m.drives.status().fault_joint);
+      EXPECT_EQ(m.bus.status().tx_dropped, 0U) << "at spb run's period no frame may be lost";
+    }
+    m.drives.disable();
+    m.run(50ms);
+    EXPECT_TRUE(m.drives.release().ok());
+  }
 }
 
 }  // namespace

@@ -81,8 +81,8 @@ class RunCanopenHil : public ::testing::Test {
     ASSERT_EQ(start.exit_status, 0) << start.err;
     initial_deg = lines(start.out).at(0);
   }
-  pid_t start_arm(std::vector<std::string> faults) {
-    std::vector<std::string> args = {spb(),         "virtual-arm", "--iface", kIface, "--duration", "120", "--rt",
+  pid_t start_arm(std::vector<std::string> faults, const char* iface = kIface) {
+    std::vector<std::string> args = {spb(),         "virtual-arm", "--iface", iface, "--duration", "120", "--rt",
                                      "--initial-deg", initial_deg};
     args.insert(args.end(), faults.begin(), faults.end());
     const pid_t pid = spawn_process(args);
@@ -116,6 +116,31 @@ TEST_F(RunCanopenHil, ScrewTaskCompletesWithinBoundsAndTheBusLogPassesTheIndepen
   EXPECT_LT(t.max_position_error, kMaxPositionError);
   EXPECT_LT(t.max_orientation_error, kMaxOrientationError);
 
+  const std::string check = "python3 " + std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py " +
+                            dump_log + " --nodes 3-9 --sync-period-ms 4 --released";
+  EXPECT_EQ(std::system(check.c_str()), 0) << check;
+}
+
+// The same over the two emulated SJA1000 controllers (spb run on can0, the virtual arm on
+// can1): a real controller's txqueue of 10 frames fills (ENOBUFS) with one exchange of 7
+// RPDOs, SYNC and heartbeat, and the hand-back's 7 NMT frames share one identifier. Every
+// drive must still be configured, track the task, and be released (checked in the log).
+TEST_F(RunCanopenHil, ScrewTaskAndTheHandBackOverEmulatedSja1000Controllers) {
+  if (!spb::test::has_interface("can0") || !spb::test::has_interface("can1")) {
+    GTEST_SKIP() << "no can0/can1: run through scripts/vm/hil-run (QEMU kvaser_pci)";
+  }
+  const std::string dir = spb::test::vm_out_dir();
+  const std::string dump_log = dir + "/run_canopen_sja1000.candump";
+  spb::test::CandumpRecorder dump("can0", dump_log);
+  const pid_t arm = start_arm({}, "can1");
+  const auto ran = run_command(spb() + " run --task screw --drives canopen --iface can0" + kRunOptions);
+  std::this_thread::sleep_for(1s);  // over three master-heartbeat timeouts: no loss reported
+  stop_process(arm);
+  ASSERT_TRUE(dump.stop()) << "no candump log";
+  std::printf("%s%s", ran.out.c_str(), ran.err.c_str());
+  ASSERT_EQ(ran.exit_status, 0) << ran.err;
+  EXPECT_NE(ran.out.find("ended: completed"), std::string::npos) << ran.out;
+  EXPECT_EQ(ran.err.find("warning"), std::string::npos) << ran.err;
   const std::string check = "python3 " + std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py " +
                             dump_log + " --nodes 3-9 --sync-period-ms 4 --released";
   EXPECT_EQ(std::system(check.c_str()), 0) << check;
