@@ -35,9 +35,11 @@ class FuzzBus final : public spb::hal::CanBus {
     head_ = 0;
     count_ = 0;
     bus_off = false;
+    queue_full = false;
     last_sdo = CanFrame{};
   }
   bool bus_off = false;
+  bool queue_full = false;  // a full txqueue: the port holds frames back (WouldBlock)
   CanFrame last_sdo{};
 
  private:
@@ -45,7 +47,7 @@ class FuzzBus final : public spb::hal::CanBus {
     if (bus_off) return spb::Error::BusOff;
     if (f.len > 8 || f.id > 0x7FF || f.flags != 0) std::abort();  // only valid classic frames
     if ((f.id & 0x780U) == 0x600U) last_sdo = f;
-    return {};
+    return queue_full ? spb::Status(spb::Error::WouldBlock) : spb::Status{};
   }
   spb::Result<bool> do_receive(CanFrame& f) noexcept override {
     if (bus_off) return spb::Error::BusOff;
@@ -131,6 +133,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       default: bus.push(f); break;
     }
     bus.bus_off = r[0] == 0xFF;
+    bus.queue_full = r[0] == 0xFE;
     now += Nanoseconds{1'000'000};
     (void)drives->update(now);
     check(*drives);
