@@ -238,7 +238,7 @@ Status SocketCanBus::open(const SocketCanConfig& config) noexcept {
 Status SocketCanBus::drain(hal::Nanoseconds budget) noexcept {
   const hal::Nanoseconds end = read_clock(CLOCK_MONOTONIC) + budget;
   for (;;) {
-    const Status s = flush();
+    const Status s = do_flush();
     if (s.ok() || s.error() != Error::WouldBlock || read_clock(CLOCK_MONOTONIC) >= end) return s;
     const timespec pause{0, 1'000'000};
     nanosleep(&pause, nullptr);
@@ -285,7 +285,7 @@ SocketCanBus::WriteOutcome SocketCanBus::write_frame(const hal::CanFrame& frame,
   }
 }
 
-Status SocketCanBus::flush() noexcept {
+Status SocketCanBus::do_flush() noexcept {
   if (fd_ < 0) {
     return Error::IoError;
   }
@@ -324,7 +324,7 @@ Status SocketCanBus::do_send(const hal::CanFrame& frame) noexcept {
     drop(backlog_.clear() + 1);
     return Error::BusOff;
   }
-  const Status flushed = flush();
+  const Status flushed = do_flush();
   if (!flushed.ok() && flushed.error() != Error::WouldBlock) {
     drop(1);
     return flushed;

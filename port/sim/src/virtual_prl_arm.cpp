@@ -626,6 +626,7 @@ void VirtualPrlArm::power_on(Nanoseconds now) noexcept {
 }
 
 bool VirtualPrlArm::update(Nanoseconds now) noexcept {
+  (void)bus_.flush();  // seven nodes share one controller here: 14 TPDOs per SYNC overfill its txqueue
   bool ok = true;
   for (int n = 0; n < kMaxFramesPerUpdate; ++n) {
     CanFrame f;

@@ -59,6 +59,10 @@ class CanBus {
   Result<bool> receive(CanFrame& frame) noexcept { return do_receive(frame); }
   /// Current state and counters.
   [[nodiscard]] BusStatus status() const noexcept { return do_status(); }
+  /// Writes frames the port held back after a WouldBlock, oldest first; call it once per
+  /// cycle so they leave before they go stale (a port without a backlog does nothing).
+  /// Errors: WouldBlock (still full), BusOff, IoError.
+  Status flush() noexcept { return do_flush(); }
 
  protected:
   CanBus() = default;
@@ -68,6 +72,7 @@ class CanBus {
   virtual Status do_send(const CanFrame& frame) noexcept = 0;
   virtual Result<bool> do_receive(CanFrame& frame) noexcept = 0;
   virtual BusStatus do_status() const noexcept = 0;
+  virtual Status do_flush() noexcept { return {}; }
 };
 
 }  // namespace spb::hal

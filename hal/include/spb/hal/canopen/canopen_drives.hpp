@@ -160,6 +160,7 @@ class CanopenDrives final : public JointDrives<Dofs, Scalar> {
   Status do_update(Nanoseconds now) noexcept override {
     if (!config_status_.ok()) return config_status_;
     last_now_ = now;
+    (void)bus_.flush();  // frames a full txqueue held back leave now, not at the next send
     // Receive even while bus-off: the controller's restart arrives as a frame too.
     bool went_bus_off = false;
     for (int n = 0; n < kMaxFramesPerUpdate; ++n) {

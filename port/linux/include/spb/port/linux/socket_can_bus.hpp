@@ -74,11 +74,6 @@ class SocketCanBus final : public hal::CanBus {
   /// The socket descriptor, for poll()/epoll outside the real-time loop; -1 when closed.
   [[nodiscard]] int native_handle() const noexcept { return fd_; }
 
-  /// Writes frames held back by a full transmit queue, oldest first, dropping those older
-  /// than stale_after. Called by send() too; call it once per cycle when not sending.
-  /// Real-time safe. Errors: WouldBlock (queue still full), BusOff, DeviceDown, IoError.
-  Status flush() noexcept;
-
   /// Extra counters (written, refused, confirmed...).
   [[nodiscard]] const SocketCanCounters& counters() const noexcept { return counters_; }
   /// The most recent own frame seen back on the bus (confirm_transmit), timestamp included.
@@ -92,6 +87,10 @@ class SocketCanBus final : public hal::CanBus {
   Status do_send(const hal::CanFrame& frame) noexcept override;
   Result<bool> do_receive(hal::CanFrame& frame) noexcept override;
   hal::BusStatus do_status() const noexcept override { return status_; }
+  // flush(): writes frames held back by a full transmit queue, oldest first, dropping
+  // set-points older than stale_after. Called by send() too. Real-time safe. Errors:
+  // WouldBlock (queue still full), BusOff, DeviceDown, IoError.
+  Status do_flush() noexcept override;
 
   enum class WriteOutcome : std::uint8_t { Written, Full, Failed };
   WriteOutcome write_frame(const hal::CanFrame& frame, Status& failure) noexcept;
