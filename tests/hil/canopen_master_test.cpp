@@ -340,7 +340,9 @@ TEST(CanopenSja1000, ExchangePeriodOneBusSustains) {
     Arm arm({}, "can1");
     auto config = hil_config();
     config.exchange_period = std::chrono::milliseconds(ms);
-    config.max_bus_load = 2.0;  // measure beyond what validate() accepts at 1 Mbit/s
+    // The emulated bus has no bit rate: tell the load check 4 Mbit/s, so that it admits the
+    // periods it refuses at the real 1 Mbit/s (1 and 2 ms), which is what is measured here.
+    config.bitrate = 4'000'000;
     Master m("can0", config);
     ASSERT_TRUE(m.open_status.ok()) << m.bus.error_message();
     if (!m.enable(5s)) {

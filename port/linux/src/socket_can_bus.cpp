@@ -106,9 +106,9 @@ Status SocketCanBus::open(const SocketCanConfig& config) noexcept {
     return fail_open(Error::InvalidArgument, "interface name must be 1 to %d characters",
                      IFNAMSIZ - 1);
   }
-  if (config.command_count > config.commands.size()) {
-    return fail_open(Error::InvalidArgument, "%zu command filters given, at most %zu", config.command_count,
-                     config.commands.size());
+  if (config.setpoint_count > config.setpoints.size()) {
+    return fail_open(Error::InvalidArgument, "%zu set-point filters given, at most %zu", config.setpoint_count,
+                     config.setpoints.size());
   }
   if (config.filter_count > SocketCanConfig::kMaxFilters) {
     return fail_open(Error::InvalidArgument, "%zu filters given, at most %zu",
@@ -223,8 +223,8 @@ Status SocketCanBus::open(const SocketCanConfig& config) noexcept {
   fd_frames_ = config.fd;
   stale_after_ = config.stale_after;
   close_flush_ = config.close_flush;
-  commands_ = config.commands;
-  command_count_ = config.command_count;
+  setpoints_ = config.setpoints;
+  setpoint_count_ = config.setpoint_count;
   kernel_drops_ = 0;
   last_rx_ = hal::Nanoseconds{0};
   status_ = hal::BusStatus{};
@@ -337,9 +337,9 @@ Status SocketCanBus::do_send(const hal::CanFrame& frame) noexcept {
       case WriteOutcome::Full: break;
     }
   }
-  bool command = false;
-  for (std::size_t i = 0; i < command_count_; ++i) command = command || filter_accepts(commands_[i], frame);
-  drop(backlog_.push(frame, read_clock(CLOCK_MONOTONIC), command));
+  bool setpoint = false;
+  for (std::size_t i = 0; i < setpoint_count_; ++i) setpoint = setpoint || filter_accepts(setpoints_[i], frame);
+  drop(backlog_.push(frame, read_clock(CLOCK_MONOTONIC), !setpoint));
   return Error::WouldBlock;
 }
 

@@ -25,11 +25,16 @@ struct SocketCanConfig {
   std::uint32_t error_classes = wire::kErrMask;  ///< error frames to receive (CAN_RAW_ERR_FILTER)
   int receive_buffer_bytes = 0;    ///< SO_RCVBUF; 0 keeps the kernel default
   hal::Nanoseconds stale_after{2'000'000};  ///< a set-point not written by then is dropped
-  /// Frames that are commands, held back in order and never replaced or expired (TxBacklog):
-  /// by default the CiA 301 NMT frames (0x000, one id for every node) and SDO requests
-  /// (0x600-0x67F).
-  std::array<CanFilter, 4> commands{{{0x000, 0x7FF, false, RtrMatch::DataOnly}, {0x600, 0x780, false, RtrMatch::DataOnly}}};
-  std::size_t command_count = 2;   ///< filters in use in `commands`
+  /// Frames that are set-points (TxBacklog): held back, a newer one replaces an older one of
+  /// the same identifier and one older than stale_after is dropped. By default the CiA 301
+  /// SYNC (0x080) and PDOs (0x180-0x57F). Every other frame is a command that must arrive, in
+  /// order: NMT (0x000, one identifier for every node), EMCY, SDO, boot-up and heartbeats.
+  std::array<CanFilter, 6> setpoints{{{0x080, 0x7FF, false, RtrMatch::DataOnly},
+                                      {0x180, 0x780, false, RtrMatch::DataOnly},
+                                      {0x200, 0x600, false, RtrMatch::DataOnly},
+                                      {0x400, 0x700, false, RtrMatch::DataOnly},
+                                      {0x500, 0x780, false, RtrMatch::DataOnly}}};
+  std::size_t setpoint_count = 5;  ///< filters in use in `setpoints`
   hal::Nanoseconds close_flush{100'000'000};  ///< close() keeps writing held-back frames this long
 };
 
@@ -47,7 +52,8 @@ struct SocketCanCounters {
 /// from one thread. Allocate statically; no heap. send(): a frame the kernel refuses (ENOBUFS,
 /// EAGAIN: a full txqueue) is held in a TxBacklog and WouldBlock returned; a set-point is
 /// replaced by a newer frame for the same identifier and dropped (counted in tx_dropped) when
-/// older than stale_after; a command (SocketCanConfig::commands) waits its turn. Both are
+/// older than stale_after (SocketCanConfig::setpoints); any other frame is a command and waits
+/// its turn. Both are
 /// dropped on overflow of the backlog or at bus-off; close() first writes what is held back. receive(): returns BusOff once
 /// when an error frame says the controller went bus-off; send() then returns BusOff until a
 /// restart error frame, after which status().restart_count has grown: re-initialise the peers.
@@ -102,8 +108,8 @@ class SocketCanBus final : public hal::CanBus {
   bool fd_frames_ = false;
   hal::Nanoseconds stale_after_{0};
   hal::Nanoseconds close_flush_{0};
-  std::array<CanFilter, 4> commands_{};
-  std::size_t command_count_ = 0;
+  std::array<CanFilter, 6> setpoints_{};
+  std::size_t setpoint_count_ = 0;
   std::uint32_t kernel_drops_ = 0;
   hal::Nanoseconds last_rx_{0};
   hal::BusStatus status_{};
