@@ -207,6 +207,7 @@ Status CanopenJoint::initialise(Nanoseconds now) noexcept {
   received_ = 0;
   misses_ = 0;
   step_ = 0;
+  sdo_attempts_ = 0;
   retry_pending_ = false;
   nmt_mismatches_ = 0;
   identity_ = JointIdentity{};
@@ -386,6 +387,11 @@ void CanopenJoint::advance_config(Nanoseconds now) noexcept {
           (sdo_.abort_code() == sdo_abort::kNoObject || sdo_.abort_code() == sdo_abort::kNoSubindex)) {
         break;
       }
+      if (sdo_.result().error() == Error::Timeout && sdo_attempts_ < config_.sdo_retries) {
+        ++sdo_attempts_;
+        start_step(now);
+        return;
+      }
       if (sdo_.result().error() == Error::Timeout) {
         fault(JointFault::SdoTimeout, sdo_abort::kTimeout);
       } else if (sdo_.result().error() == Error::Aborted) {
@@ -404,6 +410,7 @@ void CanopenJoint::advance_config(Nanoseconds now) noexcept {
       fault(JointFault::ConfigMismatch, (static_cast<std::uint32_t>(s.index) << 8) | s.sub);
       return;
   }
+  sdo_attempts_ = 0;
   ++step_;
   start_step(now);
 }

@@ -294,6 +294,22 @@ TEST_F(JointRig, ReadBackIgnoresTheNoRtrBitOfAPdoCobId) {
   EXPECT_EQ(joint.phase(), JointPhase::Starting) << to_string(joint.fault_cause());
 }
 
+TEST_F(JointRig, ALostSdoAnswerIsAskedAgainBeforeItIsATimeout) {
+  int dropped = 0;
+  bus.responder = [&](const CanFrame& f, ScriptedCanBus& b) {
+    const bool device_type = f.id == 0x600U + kId && co::get_u16(&f.data[1]) == 0x6502;
+    if (device_type && dropped < 2) {
+      ++dropped;  // lost to a receive overrun
+      return;
+    }
+    node.respond(f, b);
+  };
+  ASSERT_TRUE(joint.initialise(now).ok());
+  for (int i = 0; i < 200 && joint.phase() != JointPhase::Starting && joint.phase() != JointPhase::Fault; ++i) tick();
+  EXPECT_EQ(joint.phase(), JointPhase::Starting) << to_string(joint.fault_cause());
+  EXPECT_EQ(dropped, 2);
+}
+
 TEST_F(JointRig, ModeNotConfirmedHoldsSwitchedOn) {
   start();
   cycle(0x0040, 1);

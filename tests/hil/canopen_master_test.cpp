@@ -46,7 +46,10 @@ co::CanopenConfig<kDofs> hil_config() {
   c.joint.node_heartbeat = 50ms;
   c.joint.node_heartbeat_timeout = 600ms;
   c.joint.master_heartbeat_timeout = 400ms;
-  c.joint.sync_timeout_factor = 50;
+  // 250 interpolation periods (1 s): the drives' set-point watchdog must not trip on the VM's
+  // scheduling (a non-RT process in QEMU stalls for hundreds of ms on a loaded host); the
+  // master-heartbeat consumer (400 ms) still stops them when the master hangs.
+  c.joint.sync_timeout_factor = 250;
   c.joint.stale_limit = 25;
   c.joint.enable_timeout_cycles = 1000;
   return c;

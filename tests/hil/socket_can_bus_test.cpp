@@ -434,9 +434,10 @@ TEST_F(Sja1000, TransmitFullIsCountedNeverBlocksAndNeverSendsStaleSetpoints) {
 }
 
 TEST_F(Sja1000, CommandsSharingAnIdentifierAllReachTheOtherControllerInOrder) {
-  // 127 NMT commands on identifier 0x000 in one burst into the 10-frame txqueue (ENOBUFS): the
-  // backlog holds them as commands, so none is replaced by the next node's, and close() writes
-  // what is still held before the socket goes.
+  // 24 NMT commands on identifier 0x000 in one burst into the 10-frame txqueue (ENOBUFS): the
+  // backlog (16 frames) holds them as commands, so none is replaced by the next node's, and
+  // close() writes what is still held before the socket goes.
+  constexpr std::uint8_t kNodes = 24;  // within the txqueue (10) plus the backlog (16)
   SocketCanConfig rx_config = config_for("can1");
   rx_config.receive_buffer_bytes = 1 << 20;
   SocketCanBus receiver;
@@ -446,7 +447,7 @@ TEST_F(Sja1000, CommandsSharingAnIdentifierAllReachTheOtherControllerInOrder) {
     SocketCanBus sender;
     ASSERT_TRUE(sender.open(config_for("can0")).ok()) << sender.error_message();
     spb::hal::CanBus& port = sender;
-    for (std::uint8_t node = 1; node <= 127; ++node) {
+    for (std::uint8_t node = 1; node <= kNodes; ++node) {
       CanFrame nmt;
       nmt.len = 2;
       nmt.data[0] = 0x82;
@@ -455,10 +456,11 @@ TEST_F(Sja1000, CommandsSharingAnIdentifierAllReachTheOtherControllerInOrder) {
       ASSERT_TRUE(s.ok() || s.error() == Error::WouldBlock) << spb::to_string(s.error());
       would_block += s.ok() ? 0U : 1U;
     }
-    std::printf("NMT burst: %u of 127 held back at first, %zu still held at close\n", would_block, sender.pending());
+    std::printf("NMT burst: %u of %u held back at first, %zu still held at close\n", would_block, unsigned{kNodes},
+                sender.pending());
     EXPECT_EQ(sender.status().tx_dropped, 0U) << "held back, never dropped";
   }  // close(): the held-back commands are written first
-  for (std::uint8_t node = 1; node <= 127; ++node) {
+  for (std::uint8_t node = 1; node <= kNodes; ++node) {
     CanFrame got;
     ASSERT_TRUE(receive_within(receiver, got)) << "NMT to node " << int{node} << " lost";
     EXPECT_EQ(got.id, 0U);

@@ -484,7 +484,8 @@ TEST(VirtualPrlArmFaults, SdoTimeoutAtStartup) {
   rig.arm->node(2).set_sdo_mute(true);
   ASSERT_TRUE(rig.drives->enable().ok());
   const Nanoseconds took = rig.step_until([&] { return rig.drives->status().state == DriveState::Fault; }, 500ms);
-  EXPECT_LE(took, 60ms);  // the 50 ms SDO timeout
+  EXPECT_LE(took, 160ms);  // the 50 ms SDO timeout, three attempts (two retries)
+  EXPECT_GE(took, 150ms);
   EXPECT_EQ(rig.drives->status().fault_joint, 2);
   EXPECT_EQ(rig.drives->joint(2).fault_cause(), JointFault::SdoTimeout);
   EXPECT_EQ(rig.drives->status().fault_code, co::sdo_abort::kTimeout);

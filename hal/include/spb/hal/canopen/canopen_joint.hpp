@@ -67,6 +67,9 @@ struct JointConfig {
   OperationMode mode = OperationMode::Velocity;
   std::chrono::milliseconds boot_timeout{500};
   std::chrono::milliseconds sdo_timeout{50};
+  /// A configuration SDO that times out is sent again this many times before SdoTimeout (a
+  /// frame lost to a receive overrun; every configuration step can be repeated).
+  std::uint8_t sdo_retries = 2;
   std::chrono::milliseconds node_heartbeat{20};            ///< node producer (0x1017); 0 = off
   std::chrono::milliseconds node_heartbeat_timeout{60};    ///< master consumer of the node
   std::chrono::milliseconds master_heartbeat_timeout{60};  ///< node consumer of the master (0x1016:1); 0 = off
@@ -231,6 +234,7 @@ class CanopenJoint {
   std::size_t step_count_ = 0;
   std::size_t step_ = 0;
   Nanoseconds mode_deadline_{0};
+  std::uint8_t sdo_attempts_ = 0;
   Nanoseconds retry_at_{0};
   bool retry_pending_ = false;
   std::uint8_t nmt_mismatches_ = 0;
