@@ -239,7 +239,26 @@ TEST_F(CanUtils, CansendFramesArriveExactly) {
   }
 }
 
+// Frames the kernel dropped before any socket saw them: the per-CPU input backlog
+// (netdev_max_backlog) that vcan feeds overflows when a busy VM does not run its softirq in
+// time; /proc/net/softnet_stat column 2 counts them (in hex), SO_RXQ_OVFL does not.
+std::uint64_t softnet_drops() {
+  std::FILE* f = std::fopen("/proc/net/softnet_stat", "r");
+  if (f == nullptr) return 0;
+  std::uint64_t total = 0;
+  unsigned processed = 0;
+  unsigned dropped = 0;
+  char rest[512];
+  while (std::fscanf(f, "%x %x", &processed, &dropped) == 2) {
+    total += dropped;
+    if (std::fgets(rest, sizeof rest, f) == nullptr) break;
+  }
+  std::fclose(f);
+  return total;
+}
+
 TEST_F(CanUtils, RandomCangenTrafficNeverCrashesOrStallsTheReceiver) {
+  const std::uint64_t drops_before = softnet_drops();
   SocketCanConfig config = fd_config();
   config.receive_buffer_bytes = 1 << 20;
   SocketCanBus bus;
@@ -249,26 +268,32 @@ TEST_F(CanUtils, RandomCangenTrafficNeverCrashesOrStallsTheReceiver) {
              std::to_string(kFrames)});
   ASSERT_TRUE(gen.started());
   std::uint32_t received = 0;
+  int quiet = 0;
   int exit_status = -1;
   CanFrame got;
   const auto guard = std::chrono::steady_clock::now() + std::chrono::seconds(120);
   while (std::chrono::steady_clock::now() < guard) {
     if (receive_within(bus, got, nullptr, std::chrono::milliseconds(exit_status < 0 ? 20 : 500))) {
       ++received;
+      quiet = 0;
       EXPECT_LE(got.len, got.fd() ? 64 : 8);
       continue;
     }
-    if (exit_status >= 0) {
+    // Done when every frame is accounted for, or after 5 s of silence (a busy VM can pause the
+    // receiver for longer than one 500 ms wait).
+    const auto accounted = received + bus.status().rx_overflows + softnet_drops() - drops_before;
+    if (exit_status >= 0 && (accounted >= kFrames || ++quiet >= 10)) {
       break;
     }
     exit_status = gen.poll_exit();
   }
   EXPECT_EQ(exit_status, 0) << "cangen failed";
   EXPECT_EQ(bus.counters().rx_malformed, 0U);
-  EXPECT_EQ(received + bus.status().rx_overflows, kFrames)
-      << "every cangen frame was received or counted lost";
-  std::printf("cangen: %u frames, %u received, %u counted lost\n", kFrames, received,
-              bus.status().rx_overflows);
+  const auto kernel_drops = static_cast<std::uint32_t>(softnet_drops() - drops_before);
+  EXPECT_EQ(received + bus.status().rx_overflows + kernel_drops, kFrames)
+      << "every cangen frame was received or counted lost (socket or kernel input backlog)";
+  std::printf("cangen: %u frames, %u received, %u counted lost by the socket, %u in the kernel's input backlog\n",
+              kFrames, received, bus.status().rx_overflows, kernel_drops);
 }
 
 TEST_F(CanUtils, RandomRawFramesAndErrorFramesNeverBreakTheReceiver) {
