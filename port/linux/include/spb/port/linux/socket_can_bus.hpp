@@ -24,7 +24,18 @@ struct SocketCanConfig {
   bool confirm_transmit = false;   ///< count own frames coming back as confirmation
   std::uint32_t error_classes = wire::kErrMask;  ///< error frames to receive (CAN_RAW_ERR_FILTER)
   int receive_buffer_bytes = 0;    ///< SO_RCVBUF; 0 keeps the kernel default
-  hal::Nanoseconds stale_after{2'000'000};  ///< a frame not written by then is dropped
+  hal::Nanoseconds stale_after{2'000'000};  ///< a set-point not written by then is dropped
+  /// Frames that are set-points (TxBacklog): held back, a newer one replaces an older one of
+  /// the same identifier and one older than stale_after is dropped. By default the CiA 301
+  /// SYNC (0x080) and PDOs (0x180-0x57F). Every other frame is a command that must arrive, in
+  /// order: NMT (0x000, one identifier for every node), EMCY, SDO, boot-up and heartbeats.
+  std::array<CanFilter, 6> setpoints{{{0x080, 0x7FF, false, RtrMatch::DataOnly},
+                                      {0x180, 0x780, false, RtrMatch::DataOnly},
+                                      {0x200, 0x600, false, RtrMatch::DataOnly},
+                                      {0x400, 0x700, false, RtrMatch::DataOnly},
+                                      {0x500, 0x780, false, RtrMatch::DataOnly}}};
+  std::size_t setpoint_count = 5;  ///< filters in use in `setpoints`
+  hal::Nanoseconds close_flush{100'000'000};  ///< close() keeps writing held-back frames this long
 };
 
 /// Counters beyond hal::BusStatus, cumulative since open.
@@ -39,9 +50,11 @@ struct SocketCanCounters {
 
 /// A CAN_RAW socket bound to one interface. Not copyable; open() once, then send/receive
 /// from one thread. Allocate statically; no heap. send(): a frame the kernel refuses (ENOBUFS,
-/// EAGAIN) is held in a TxBacklog and WouldBlock returned; a newer frame for the same
-/// identifier replaces it, and it is dropped (counted in tx_dropped) when older than
-/// stale_after, on overflow of the backlog, or at bus-off. receive(): returns BusOff once
+/// EAGAIN: a full txqueue) is held in a TxBacklog and WouldBlock returned; a set-point is
+/// replaced by a newer frame for the same identifier and dropped (counted in tx_dropped) when
+/// older than stale_after (SocketCanConfig::setpoints); any other frame is a command and waits
+/// its turn. Both are
+/// dropped on overflow of the backlog or at bus-off; close() first writes what is held back. receive(): returns BusOff once
 /// when an error frame says the controller went bus-off; send() then returns BusOff until a
 /// restart error frame, after which status().restart_count has grown: re-initialise the peers.
 /// Receive-queue drops (SO_RXQ_OVFL) are counted when the next frame is read.
@@ -56,16 +69,16 @@ class SocketCanBus final : public hal::CanBus {
   /// (name empty or too long, not a CAN interface, bad filter, already open), IoError.
   /// error_message() then says what failed in words.
   Status open(const SocketCanConfig& config) noexcept;
-  /// Closes the socket; pending frames are dropped and counted. Safe when not open.
+  /// Writes what the backlog holds for up to close_flush (so a last command such as an NMT
+  /// reset reaches the bus), then closes the socket; frames still held are dropped and
+  /// counted. Safe when not open. Not real-time safe (sleeps).
   void close() noexcept;
+  /// Writes held-back frames until none is left or `budget` has passed, sleeping 1 ms
+  /// while the transmit queue is full. Not real-time safe. Errors: as flush().
+  Status drain(hal::Nanoseconds budget) noexcept;
   [[nodiscard]] bool is_open() const noexcept { return fd_ >= 0; }
   /// The socket descriptor, for poll()/epoll outside the real-time loop; -1 when closed.
   [[nodiscard]] int native_handle() const noexcept { return fd_; }
-
-  /// Writes frames held back by a full transmit queue, oldest first, dropping those older
-  /// than stale_after. Called by send() too; call it once per cycle when not sending.
-  /// Real-time safe. Errors: WouldBlock (queue still full), BusOff, DeviceDown, IoError.
-  Status flush() noexcept;
 
   /// Extra counters (written, refused, confirmed...).
   [[nodiscard]] const SocketCanCounters& counters() const noexcept { return counters_; }
@@ -80,6 +93,10 @@ class SocketCanBus final : public hal::CanBus {
   Status do_send(const hal::CanFrame& frame) noexcept override;
   Result<bool> do_receive(hal::CanFrame& frame) noexcept override;
   hal::BusStatus do_status() const noexcept override { return status_; }
+  // flush(): writes frames held back by a full transmit queue, oldest first, dropping
+  // set-points older than stale_after. Called by send() too. Real-time safe. Errors:
+  // WouldBlock (queue still full), BusOff, DeviceDown, IoError.
+  Status do_flush() noexcept override;
 
   enum class WriteOutcome : std::uint8_t { Written, Full, Failed };
   WriteOutcome write_frame(const hal::CanFrame& frame, Status& failure) noexcept;
@@ -90,6 +107,9 @@ class SocketCanBus final : public hal::CanBus {
   int fd_ = -1;
   bool fd_frames_ = false;
   hal::Nanoseconds stale_after_{0};
+  hal::Nanoseconds close_flush_{0};
+  std::array<CanFilter, 6> setpoints_{};
+  std::size_t setpoint_count_ = 0;
   std::uint32_t kernel_drops_ = 0;
   hal::Nanoseconds last_rx_{0};
   hal::BusStatus status_{};
