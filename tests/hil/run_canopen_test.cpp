@@ -32,7 +32,9 @@ using spb::test::stop_process;
 constexpr const char* kIface = "vcan0";
 // Real-time scheduling in the VM, and 10 exchanges (40 ms) of missing TPDOs tolerated: the
 // emulated CPUs stall for tens of milliseconds now and then (5, the default, is for hardware).
-const std::string kRunOptions = " --rt --stale-exchanges 10";
+// The emulated CPUs (QEMU without KVM) stall for tens of milliseconds: the late-cycle window is
+// widened to 0.25 s here (the drives' own set-point watchdog still guards the bus).
+const std::string kRunOptions = " --rt --stale-exchanges 10 --late-cycles 250";
 
 // Tracking bounds of the CANopen run in the VM. The measurement reaches the controller one to
 // two 4 ms exchanges late, and the emulated CPUs stall for up to tens of milliseconds: the

@@ -81,24 +81,18 @@ class JointMove {
   int slowest_ = -1;
 };
 
-/// LWA4D joint accelerations (rad/s^2): 2.79, 2.79, 2.65, 2.65, 2.79, 8.73, 8.73, from Schunk's
-/// public ROS description (ipa320/schunk_robots, schunk_lwa4d/config/
-/// arm_cartesian_controller.yaml, "taken from MTS").
+/// LWA4D acceleration bounds (rad/s^2) of a JointMove: lwa4d_limits().acceleration (Schunk's
+/// figures; see lwa4d.hpp).
 template <class Scalar = double>
 [[nodiscard]] Eigen::Matrix<Scalar, kLwa4dDofs, 1> lwa4d_move_acceleration_limits() noexcept {
-  Eigen::Matrix<Scalar, kLwa4dDofs, 1> a;
-  a << Scalar(2.79), Scalar(2.79), Scalar(2.65), Scalar(2.65), Scalar(2.79), Scalar(8.73), Scalar(8.73);
-  return a;
+  return lwa4d_limits<Scalar>().acceleration;
 }
 
-/// Time (s) a JointMove of the LWA4D takes to ramp the acceleration from zero to its bound;
-/// Schunk publishes no jerk limit, so the default jerk is acceleration / kLwa4dJerkRampTime.
-inline constexpr double kLwa4dJerkRampTime = 0.2;
-
-/// LWA4D default jerk bounds (rad/s^3): lwa4d_move_acceleration_limits() / kLwa4dJerkRampTime.
+/// LWA4D jerk bounds (rad/s^3) of a JointMove: lwa4d_limits().jerk (spb's stated default, see
+/// lwa4d.hpp).
 template <class Scalar = double>
 [[nodiscard]] Eigen::Matrix<Scalar, kLwa4dDofs, 1> lwa4d_move_jerk_limits() noexcept {
-  return lwa4d_move_acceleration_limits<Scalar>() / static_cast<Scalar>(kLwa4dJerkRampTime);
+  return lwa4d_limits<Scalar>().jerk;
 }
 
 /// The LWA4D (7 joints) instantiations are compiled once in core/src/joint_move.cpp.
