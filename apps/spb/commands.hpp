@@ -1,7 +1,9 @@
 #pragma once
 // The subcommands of the `spb` program. Each lives in its own file in this folder and is
 // listed in main.cpp. Conventions: exit 0 on success, 2 on invalid input or usage (one line
-// on stderr saying which input and what is wrong), 1 on a runtime failure.
+// on stderr saying which input and what is wrong, nothing written), 1 on a runtime or output
+// failure (one line on stderr). Outputs go through AtomicOutputFile; echoed input through
+// printable() or quoted(); numbers through strict_number.hpp.
 
 namespace spb::app {
 

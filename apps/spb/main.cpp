@@ -1,7 +1,9 @@
 #include <cstdio>
 #include <cstring>
+#include <string>
 
 #include "spb/commands.hpp"
+#include "spb/printable.hpp"
 
 namespace {
 
@@ -18,26 +20,30 @@ constexpr Command kCommands[] = {
     {"run", spb::app::run_main, "real-time 1 kHz loop: trajectory, controller, drives, safe stop"},
 };
 
-void usage(std::FILE* out) {
-  std::fprintf(out, "usage: spb COMMAND [ARGS...]   (spb COMMAND --help for details)\n\ncommands:\n");
-  for (const Command& c : kCommands) std::fprintf(out, "  %-12s %s\n", c.name, c.summary);
+void usage() {
+  std::fprintf(stdout, "usage: spb COMMAND [ARGS...]   (spb COMMAND --help for details)\n\ncommands:\n");
+  for (const Command& c : kCommands) std::fprintf(stdout, "  %-12s %s\n", c.name, c.summary);
+  std::fputs("\nexit status: 0 success, 1 runtime or output failure, 2 invalid input or usage (one line\n"
+             "on stderr, nothing written), 128+N killed by signal N\n", stdout);
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    usage(stderr);
+    std::fprintf(stderr, "spb: no command given (see spb --help)\n");
     return 2;
   }
   if (std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0) {
-    usage(stdout);
+    usage();
     return 0;
   }
   for (const Command& c : kCommands) {
     if (std::strcmp(argv[1], c.name) == 0) return c.main(argc - 1, argv + 1);
   }
-  std::fprintf(stderr, "spb: unknown command '%s'\n", argv[1]);
-  usage(stderr);
+  std::string names;
+  for (const Command& c : kCommands) names += (names.empty() ? "" : ", ") + std::string(c.name);
+  std::fprintf(stderr, "spb: unknown command %s (commands: %s; see spb --help)\n", spb::app::quoted(argv[1]).c_str(),
+               names.c_str());
   return 2;
 }

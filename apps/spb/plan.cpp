@@ -10,7 +10,11 @@
 #include <string>
 #include <vector>
 
+#include "spb/atomic_output_file.hpp"
 #include "spb/commands.hpp"
+#include "spb/printable.hpp"
+#include "spb/sampling_grid.hpp"
+#include "spb/strict_number.hpp"
 #include "spb/time_parameterization.hpp"
 #include "spb/trajectory.hpp"
 #include "spb/waypoint_csv.hpp"
@@ -57,8 +61,13 @@ Options:
   --max-angular-accel B   angular acceleration limit (rad/s^2)
   --emit-waypoints FILE   write the timed waypoints (t,tb,x,y,z,qw,qx,qy,qz) to FILE
 
-Exit status: 0 success, 2 invalid input or usage (one line on stderr: FILE:LINE: problem),
-1 output error.
+Limits are SI values from 1e-6 to 1e6. At most 1e8 samples are written.
+
+Outputs appear whole or not at all: each is written to a temporary file in its folder and
+renamed when complete; an output may not be the input file or the other output.
+
+Exit status: 0 success, 2 invalid input or usage (one line on stderr: FILE:LINE: problem;
+nothing written), 1 output error (one line on stderr; no output file left).
 )";
 
 const char* region_name(Region r) {
@@ -85,53 +94,19 @@ struct PlanOptions {
   double limits[4] = {NAN, NAN, NAN, NAN};
 };
 
-// Option and "# limits:" key names, in the order of PlanOptions::limits.
-constexpr const char* kLimitNames[4] = {"max-speed", "max-accel", "max-angular-speed", "max-angular-accel"};
+constexpr std::int64_t kMaxSamples = 100'000'000;
 
 bool parse_limit(const char* text, double& out) {
-  char* end = nullptr;
-  out = text != nullptr ? std::strtod(text, &end) : 0.0;
-  return text != nullptr && end != text && *end == '\0' && std::isfinite(out) && out > 0.0;
+  return text != nullptr && parse_decimal_in(text, kMinLimit, kMaxLimit, out);
 }
 
-// Fills the limits not given as options from a "# limits: key=value ..." comment line.
-// Returns false with `error` set when the line is malformed.
-bool limits_from_comments(const WaypointFile& file, double (&limits)[4], InputError& error) {
-  for (const CsvComment& c : file.comments) {
-    if (c.text.rfind("limits:", 0) != 0) continue;
-    std::string rest = c.text.substr(7);
-    std::replace(rest.begin(), rest.end(), ',', ' ');
-    std::size_t pos = 0;
-    while ((pos = rest.find_first_not_of(" \t", pos)) != std::string::npos) {
-      const std::size_t stop = rest.find_first_of(" \t", pos);
-      const std::string item = rest.substr(pos, stop == std::string::npos ? std::string::npos : stop - pos);
-      pos = stop == std::string::npos ? rest.size() : stop;
-      const std::size_t eq = item.find('=');
-      const std::string key = item.substr(0, eq);
-      int k = 0;
-      while (k < 4 && key != kLimitNames[k]) ++k;
-      double value = 0;
-      if (eq == std::string::npos || k == 4 || !parse_limit(item.c_str() + eq + 1, value)) {
-        error = {file.path, c.line, "limits: expected key=value with key max-speed, max-accel, "
-                                    "max-angular-speed or max-angular-accel and value > 0, got '" + item + "'"};
-        return false;
-      }
-      if (std::isnan(limits[k])) limits[k] = value;
-    }
-  }
-  return true;
-}
-
-// Writes timed waypoints in the format spb plan reads. Returns false on an output error.
-bool write_waypoints(const std::string& path, const std::vector<Waypoint<double>>& waypoints) {
-  std::FILE* f = std::fopen(path.c_str(), "w");
-  if (f == nullptr) return false;
+// Writes timed waypoints in the format spb plan reads.
+void write_waypoints(std::FILE* f, const std::vector<Waypoint<double>>& waypoints) {
   std::fputs("t,tb,x,y,z,qw,qx,qy,qz\n", f);
   for (const Waypoint<double>& w : waypoints) {
     std::fprintf(f, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", w.t, w.tb, w.x.x(), w.x.y(),
                  w.x.z(), w.q.w(), w.q.x(), w.q.y(), w.q.z());
   }
-  return std::fclose(f) == 0;
 }
 
 // Returns -1 to continue, or an exit status.
@@ -144,9 +119,7 @@ int parse_options(int argc, char** argv, PlanOptions& o) {
       return 0;
     } else if (arg == "--rate") {
       const char* v = value();
-      char* end = nullptr;
-      o.rate = v != nullptr ? std::strtod(v, &end) : 0.0;
-      if (v == nullptr || *end != '\0' || !std::isfinite(o.rate) || o.rate <= 0.0 || o.rate > 1e6) {
+      if (v == nullptr || !parse_decimal_in(v, 0.0, 1e6, o.rate) || o.rate == 0.0) {
         return usage_error("--rate needs a rate in Hz, > 0 and <= 1e6");
       }
     } else if (arg == "-o") {
@@ -163,10 +136,10 @@ int parse_options(int argc, char** argv, PlanOptions& o) {
                                                [&](const char* n) { return arg == std::string("--") + n; });
                name != std::end(kLimitNames)) {
       if (!parse_limit(value(), o.limits[name - std::begin(kLimitNames)])) {
-        return usage_error(arg + " needs a finite number > 0");
+        return usage_error(arg + " needs a number from 1e-6 to 1e6");
       }
     } else if (!arg.empty() && arg[0] == '-') {
-      return usage_error("unknown option '" + arg + "'");
+      return usage_error("unknown option " + quoted(arg));
     } else if (o.input.empty()) {
       o.input = arg;
     } else {
@@ -174,7 +147,27 @@ int parse_options(int argc, char** argv, PlanOptions& o) {
     }
   }
   if (o.input.empty()) return usage_error("no waypoint file given");
+  for (const std::string* output : {&o.output, &o.emit_waypoints}) {
+    if (!output->empty() && same_file(*output, o.input)) {
+      return usage_error("output " + quoted(*output, kPathEchoBytes) + " is the input file");
+    }
+  }
+  if (!o.output.empty() && (o.output == o.emit_waypoints || same_file(o.output, o.emit_waypoints))) {
+    return usage_error("-o and --emit-waypoints name the same file");
+  }
   return -1;
+}
+
+int output_failure(const std::string& message) {
+  std::fprintf(stderr, "spb plan: %s\n", message.c_str());
+  return 1;
+}
+
+// Flushes standard output; false after one line on stderr when anything written there was lost.
+bool flush_stdout() {
+  if (std::fflush(stdout) == 0 && std::ferror(stdout) == 0) return true;
+  std::fprintf(stderr, "spb plan: cannot write standard output: %s\n", std::strerror(errno));
+  return false;
 }
 
 void write_row(std::FILE* out, double t, const Sample<double>& s) {
@@ -189,6 +182,7 @@ void write_row(std::FILE* out, double t, const Sample<double>& s) {
 }  // namespace
 
 int plan_main(int argc, char** argv) {
+  AtomicOutputFile::remove_temporaries_on_signals();
   PlanOptions opt;
   if (const int status = parse_options(argc, argv, opt); status >= 0) return status;
 
@@ -206,7 +200,7 @@ int plan_main(int argc, char** argv) {
     for (int k = 0; k < 4; ++k) {
       if (std::isnan(opt.limits[k])) {
         std::fprintf(stderr, "%s: the file has no t and tb columns and no %s limit (--%s or # limits:)\n",
-                     opt.input.c_str(), kLimitNames[k], kLimitNames[k]);
+                     printable(opt.input, kPathEchoBytes).c_str(), kLimitNames[k], kLimitNames[k]);
         return 2;
       }
     }
@@ -222,10 +216,6 @@ int plan_main(int argc, char** argv) {
       return 2;
     }
   }
-  if (!opt.emit_waypoints.empty() && !write_waypoints(opt.emit_waypoints, file.waypoints)) {
-    std::fprintf(stderr, "spb plan: cannot write '%s': %s\n", opt.emit_waypoints.c_str(), std::strerror(errno));
-    return 1;
-  }
   auto trajectory = std::make_unique<PlanTrajectory>();
   if (const Status s = trajectory->generate(file.waypoints); !s.ok()) {
     std::fprintf(stderr, "%s\n", describe_status(file, s).to_string().c_str());
@@ -234,17 +224,23 @@ int plan_main(int argc, char** argv) {
 
   const double t0 = trajectory->start_time();
   const double tn = trajectory->end_time();
-  const double dt = 1.0 / opt.rate;
-  const auto steps = static_cast<long long>(std::floor((tn - t0) * opt.rate + 1e-9));
+  SamplingGrid grid;
+  if (std::string problem; !make_sampling_grid(t0, tn, opt.rate, kMaxSamples, grid, problem)) {
+    std::fprintf(stderr, "%s: %s\n", printable(opt.input, kPathEchoBytes).c_str(), problem.c_str());
+    return 2;
+  }
   const bool write_samples = !opt.summary || !opt.output.empty();
 
+  std::string output_error;
+  AtomicOutputFile waypoints_file, samples_file;
+  if (!opt.emit_waypoints.empty()) {
+    if (!waypoints_file.open(opt.emit_waypoints, output_error)) return output_failure(output_error);
+    write_waypoints(waypoints_file.file(), file.waypoints);
+  }
   std::FILE* out = stdout;
   if (write_samples && !opt.output.empty()) {
-    out = std::fopen(opt.output.c_str(), "w");
-    if (out == nullptr) {
-      std::fprintf(stderr, "spb plan: cannot write '%s': %s\n", opt.output.c_str(), std::strerror(errno));
-      return 1;
-    }
+    if (!samples_file.open(opt.output, output_error)) return output_failure(output_error);
+    out = samples_file.file();
   }
   if (write_samples) {
     std::fputs("t,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,ax,ay,az,dwx,dwy,dwz,region,index\n", out);
@@ -266,17 +262,15 @@ int plan_main(int argc, char** argv) {
     ++rows;
     if (s.region == Region::Blend) ++blend_rows;
   };
-  for (long long k = 0; k <= steps; ++k) emit(t0 + static_cast<double>(k) * dt);
-  if (t0 + static_cast<double>(steps) * dt < tn - 1e-12) emit(tn);
+  for (std::int64_t k = 0; k <= grid.steps && !(write_samples && std::ferror(out)); ++k) emit(grid.time(k));
+  if (grid.end_off_grid) emit(tn);
 
-  if (write_samples && out != stdout && std::fclose(out) != 0) {
-    std::fprintf(stderr, "spb plan: error writing '%s'\n", opt.output.c_str());
-    return 1;
-  }
-  if (write_samples && out == stdout && std::fflush(stdout) != 0) return 1;
+  if (!opt.emit_waypoints.empty() && !waypoints_file.commit(output_error)) return output_failure(output_error);
+  if (write_samples && out != stdout && !samples_file.commit(output_error)) return output_failure(output_error);
+  if (write_samples && out == stdout && !flush_stdout()) return 1;
   if (opt.summary) {
     std::FILE* s = out == stdout && write_samples ? stderr : stdout;
-    std::fprintf(s, "spb plan: %s\n", opt.input.c_str());
+    std::fprintf(s, "spb plan: %s\n", printable(opt.input, kPathEchoBytes).c_str());
     std::fprintf(s, "  waypoints        %d (plus 2 virtual end waypoints)\n", trajectory->size());
     std::fprintf(s, "  duration         %.3f s (t = %.3f .. %.3f)\n", tn - t0, t0, tn);
     std::fprintf(s, "  samples          %lld at %.0f Hz, %lld in blends\n", rows, opt.rate, blend_rows);
@@ -284,6 +278,7 @@ int plan_main(int argc, char** argv) {
     std::fprintf(s, "  max speed        %.4f m/s, max acceleration %.4f m/s^2\n", max_speed, max_accel);
     std::fprintf(s, "  max angular      %.4f rad/s, max angular acceleration %.4f rad/s^2\n",
                  max_angular_speed, max_angular_accel);
+    if (s == stdout && !flush_stdout()) return 1;
   }
   return 0;
 }

@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <numbers>
 
+#include "spb/printable.hpp"
+#include "spb/sampling_grid.hpp"
 #include "spb/waypoint_csv.hpp"
 #include "spb/workspace_controller.hpp"
 
@@ -79,7 +81,7 @@ int load_task_or_file(const char* command, const std::string& task, const std::s
   WaypointFile file;
   if (!task.empty()) {
     if (!builtin_task(task, waypoints)) {
-      std::fprintf(stderr, "spb %s: no built-in task '%s' (tasks: %s)\n", command, task.c_str(), kBuiltinTaskNames);
+      std::fprintf(stderr, "spb %s: no built-in task %s (tasks: %s)\n", command, quoted(task).c_str(), kBuiltinTaskNames);
       return 2;
     }
   } else {
@@ -89,7 +91,7 @@ int load_task_or_file(const char* command, const std::string& task, const std::s
       return 2;
     }
     if (!file.has_times) {
-      std::fprintf(stderr, "%s: the file has no t and tb columns\n", path.c_str());
+      std::fprintf(stderr, "%s: the file has no t and tb columns\n", printable(path, kPathEchoBytes).c_str());
       return 2;
     }
     waypoints = file.waypoints;
@@ -101,6 +103,13 @@ int load_task_or_file(const char* command, const std::string& task, const std::s
       std::fprintf(stderr, "spb %s: task '%s': %s (waypoint %d)\n", command, task.c_str(), to_string(s.error()),
                    static_cast<int>(s.index()));
     }
+    return 2;
+  }
+  SamplingGrid grid;
+  if (std::string problem; !make_sampling_grid(trajectory.start_time(), trajectory.end_time(), kTaskRate,
+                                               kMaxTaskCycles, grid, problem)) {
+    std::fprintf(stderr, "%s: %s\n", task.empty() ? printable(path, kPathEchoBytes).c_str() : task.c_str(),
+                 problem.c_str());
     return 2;
   }
   return -1;

@@ -9,6 +9,7 @@
 //          LWA4D's 0.42-0.44 rad/s joints 1-5 cannot follow and the command is velocity-scaled.
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -36,8 +37,13 @@ bool builtin_task(const std::string& name, std::vector<Waypoint<double>>& out);
 /// The trajectory type of spb sim and spb run (instantiated in spb_core).
 using TaskTrajectory = Trajectory<kDefaultTrajectoryCapacity, double>;
 
+/// Cycle rate of spb sim and spb run (Hz).
+inline constexpr double kTaskRate = 1000.0;
+/// Most cycles of spb sim and spb run (1e6 s at kTaskRate).
+inline constexpr std::int64_t kMaxTaskCycles = 1'000'000'000;
+
 /// Generates `trajectory` from the built-in task `task` when it is not empty, else from the
-/// timed waypoint file `path`. Returns -1 on success, or exit status 2 after printing one line
+/// timed waypoint file `path`, and checks that it can be run for kMaxTaskCycles at most. Returns -1 on success, or exit status 2 after printing one line
 /// on stderr ("spb COMMAND: ..." or "FILE:LINE: ...").
 int load_task_or_file(const char* command, const std::string& task, const std::string& path,
                       TaskTrajectory& trajectory);

@@ -112,7 +112,7 @@ TEST(PlanCli, SyntaxErrorsNameFileAndLine) {
   expect_input_error(h + "0,0.5,0,0,0,1,0,0,0\n1,0.5,0,0,0,1,0,0\n", 3, "expected 9 values, found 8");
   expect_input_error(h + "0,0.5,0,0,abc,1,0,0,0\n", 2, "'abc' is not a number");
   expect_input_error(h + "0,0.5,0,0,nan,1,0,0,0\n", 2, "not finite");
-  expect_input_error(h + "0,0.5,0,0,1e999,1,0,0,0\n", 2, "is not a number");
+  expect_input_error(h + "0,0.5,0,0,1e999,1,0,0,0\n", 2, "too large");
 }
 
 TEST(PlanCli, TrajectoryErrorsNameTheWaypointLine) {
