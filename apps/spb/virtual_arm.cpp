@@ -8,6 +8,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cerrno>
@@ -18,11 +19,14 @@
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
+#include <string_view>
 
 #include "spb/commands.hpp"
 #include "spb/port/linux/rt_setup.hpp"
 #include "spb/port/linux/socket_can_bus.hpp"
 #include "spb/port/sim/virtual_prl_arm.hpp"
+#include "spb/printable.hpp"
+#include "spb/strict_number.hpp"
 
 namespace spb::app {
 
@@ -67,40 +71,32 @@ std::atomic<bool> g_stop{false};
 
 void on_signal(int) { g_stop.store(true); }
 
-bool parse_number(const char* s, double& out, const char** end) {
-  char* e = nullptr;
-  errno = 0;
-  out = std::strtod(s, &e);
-  if (e == s || errno != 0 || !(out >= 0.0)) return false;
-  *end = e;
+constexpr double kMaxSeconds = 1e6;  // fault times, durations and --duration (s)
+
+// A joint index from 0 to VirtualPrlArm::kMaxNodes - 1.
+bool parse_joint(std::string_view text, int& joint) {
+  std::int64_t j = 0;
+  if (!parse_integer(text, 0, port::sim::VirtualPrlArm::kMaxNodes - 1, j)) return false;
+  joint = static_cast<int>(j);
   return true;
 }
 
-// Parses "J@T[:X]" (with_joint) or "T[:X]"; X lands in `extra` (hex when hex_extra).
-bool parse_fault(const char* arg, bool with_joint, bool hex_extra, Fault& f, double& extra, bool& has_extra) {
-  const char* p = arg;
+// Parses "J@T[:X]" (with_joint) or "T[:X]"; X lands in `extra` (hex up to 0xFFFF when hex_extra).
+bool parse_fault(std::string_view arg, bool with_joint, bool hex_extra, Fault& f, double& extra, bool& has_extra) {
   if (with_joint) {
-    char* e = nullptr;
-    const long j = std::strtol(p, &e, 10);
-    if (e == p || *e != '@' || j < 0) return false;
-    f.joint = static_cast<int>(j);
-    p = e + 1;
+    const std::size_t at = arg.find('@');
+    if (at == std::string_view::npos || !parse_joint(arg.substr(0, at), f.joint)) return false;
+    arg.remove_prefix(at + 1);
   }
-  if (!parse_number(p, f.at, &p)) return false;
-  has_extra = false;
-  if (*p == ':') {
-    ++p;
-    char* e = nullptr;
-    if (hex_extra) {
-      extra = static_cast<double>(std::strtoul(p, &e, 16));
-    } else {
-      extra = std::strtod(p, &e);
-    }
-    if (e == p || *e != '\0' || !(extra >= 0.0)) return false;
-    has_extra = true;
-    return true;
-  }
-  return *p == '\0';
+  const std::size_t colon = arg.find(':');
+  if (!parse_decimal_in(arg.substr(0, colon), 0.0, kMaxSeconds, f.at)) return false;
+  has_extra = colon != std::string_view::npos;
+  if (!has_extra) return true;
+  std::uint64_t code = 0;
+  if (!hex_extra) return parse_decimal_in(arg.substr(colon + 1), 0.0, kMaxSeconds, extra);
+  if (!parse_hex(arg.substr(colon + 1), 0xFFFF, code)) return false;
+  extra = static_cast<double>(code);
+  return true;
 }
 
 bool all_enabled(port::sim::VirtualPrlArm& arm) {
@@ -158,9 +154,10 @@ int virtual_arm_main(int argc, char** argv) {
   std::array<Fault, 32> faults{};
   std::size_t fault_count = 0;
   std::array<int, 8> sdo_mute{};
-  std::array<std::pair<int, unsigned long>, 8> sdo_abort{};
+  std::array<std::pair<int, std::uint64_t>, 8> sdo_abort{};
   std::size_t mute_count = 0, abort_count = 0;
   std::array<double, port::sim::VirtualPrlArm::kMaxNodes> initial_deg{};
+  std::size_t initial_count = 0;
 
   for (int i = 1; i < argc; ++i) {
     const char* a = argv[i];
@@ -173,15 +170,16 @@ int virtual_arm_main(int argc, char** argv) {
       continue;
     }
     if (i + 1 >= argc) {
-      std::fprintf(stderr, "spb virtual-arm: %s needs a value\n%s", a, kUsage);
+      std::fprintf(stderr, "spb virtual-arm: %s needs a value (see spb virtual-arm --help)\n", quoted(a).c_str());
       return 2;
     }
     const char* v = argv[++i];
     auto bad = [&](const char* what) {
-      std::fprintf(stderr, "spb virtual-arm: %s '%s': %s\n", a, v, what);
+      std::fprintf(stderr, "spb virtual-arm: %s %s: %s\n", quoted(a).c_str(), quoted(v).c_str(), what);
       return 2;
     };
     if (std::strcmp(a, "--iface") == 0) {
+      if (v[0] == '\0' || std::strlen(v) >= IFNAMSIZ) return bad("expected an interface name of 1 to 15 characters");
       iface = v;
       continue;
     }
@@ -191,52 +189,50 @@ int virtual_arm_main(int argc, char** argv) {
       continue;
     }
     if (std::strcmp(a, "--nodes") == 0 || std::strcmp(a, "--first-node") == 0) {
-      char* e = nullptr;
-      const long n = std::strtol(v, &e, 10);
-      if (e == v || *e != '\0') return bad("not an integer");
+      std::int64_t n = 0;
       if (a[2] == 'n') {
-        if (n < 1 || n > port::sim::VirtualPrlArm::kMaxNodes) return bad("must be 1..8");
+        if (!parse_integer(v, 1, port::sim::VirtualPrlArm::kMaxNodes, n)) return bad("expected an integer 1..8");
         config.nodes = static_cast<int>(n);
       } else {
-        if (n < 2 || n > 120) return bad("must be 2..120");
+        if (!parse_integer(v, 2, 120, n)) return bad("expected an integer 2..120");
         config.first_node = static_cast<std::uint8_t>(n);
       }
       continue;
     }
     if (std::strcmp(a, "--initial-deg") == 0) {
-      const char* p = v;
-      for (std::size_t k = 0; k < initial_deg.size(); ++k) {
-        char* e = nullptr;
-        initial_deg[k] = std::strtod(p, &e);
-        if (e == p || !std::isfinite(initial_deg[k]) || std::abs(initial_deg[k]) > 170.0) {
+      std::string_view rest = v;
+      for (initial_count = 0; initial_count < initial_deg.size(); ++initial_count) {
+        const std::size_t comma = rest.find(',');
+        if (!parse_decimal_in(rest.substr(0, comma), -170.0, 170.0, initial_deg[initial_count])) {
           return bad("expected comma-separated degrees within +-170");
         }
-        if (*e == '\0') break;
-        if (*e != ',') return bad("expected comma-separated degrees");
-        p = e + 1;
+        rest.remove_prefix(comma == std::string_view::npos ? rest.size() : comma + 1);
+        if (comma == std::string_view::npos) break;
       }
+      if (initial_count == initial_deg.size()) return bad("more values than the 8 nodes at most");
+      ++initial_count;
       continue;
     }
     if (std::strcmp(a, "--duration") == 0) {
-      const char* e = nullptr;
-      if (!parse_number(v, duration, &e) || *e != '\0') return bad("not a non-negative number of seconds");
+      if (!parse_decimal_in(v, 0.0, kMaxSeconds, duration)) return bad("expected seconds from 0 to 1e6");
       continue;
     }
     if (std::strcmp(a, "--sdo-mute") == 0) {
-      char* e = nullptr;
-      const long j = std::strtol(v, &e, 10);
-      if (e == v || *e != '\0' || j < 0 || mute_count == sdo_mute.size()) return bad("not a joint index");
-      sdo_mute[mute_count++] = static_cast<int>(j);
+      if (mute_count == sdo_mute.size()) return bad("given more than 8 times");
+      if (!parse_joint(v, sdo_mute[mute_count])) return bad("expected a joint index 0..7");
+      ++mute_count;
       continue;
     }
     if (std::strcmp(a, "--sdo-abort") == 0) {
-      char* e = nullptr;
-      const long j = std::strtol(v, &e, 10);
-      if (e == v || *e != ':' || j < 0 || abort_count == sdo_abort.size()) return bad("expected J:INDEX");
-      const char* idx = e + 1;
-      const unsigned long index = std::strtoul(idx, &e, 16);
-      if (e == idx || *e != '\0' || index == 0 || index > 0xFFFF) return bad("expected J:INDEX (hex)");
-      sdo_abort[abort_count++] = {static_cast<int>(j), index};
+      const std::string_view text = v;
+      const std::size_t colon = text.find(':');
+      std::uint64_t index = 0;
+      if (abort_count == sdo_abort.size()) return bad("given more than 8 times");
+      if (colon == std::string_view::npos || !parse_joint(text.substr(0, colon), sdo_abort[abort_count].first) ||
+          !parse_hex(text.substr(colon + 1), 0xFFFF, index) || index == 0) {
+        return bad("expected J:INDEX (joint 0..7, INDEX hex 1..FFFF)");
+      }
+      sdo_abort[abort_count++].second = index;
       continue;
     }
     struct Option {
@@ -256,7 +252,7 @@ int virtual_arm_main(int argc, char** argv) {
       if (std::strcmp(a, o.name) == 0) option = &o;
     }
     if (option == nullptr) {
-      std::fprintf(stderr, "spb virtual-arm: unknown option '%s'\n%s", a, kUsage);
+      std::fprintf(stderr, "spb virtual-arm: unknown option %s (see spb virtual-arm --help)\n", quoted(a).c_str());
       return 2;
     }
     if (fault_count == faults.size()) return bad("too many faults (32 at most)");
@@ -269,7 +265,7 @@ int virtual_arm_main(int argc, char** argv) {
     switch (f.kind) {
       case FaultKind::Emcy: f.value = has_extra ? static_cast<unsigned long>(extra) : 0x2310UL; break;
       case FaultKind::DropPdos:
-        if (!has_extra || extra < 1.0) return bad("expected J@T:N with N >= 1");
+        if (!has_extra || extra < 1.0 || extra != std::floor(extra)) return bad("expected J@T:N with whole N >= 1");
         f.value = static_cast<unsigned long>(extra);
         break;
       case FaultKind::BusOff: f.duration = has_extra ? extra : 0.2; break;
@@ -283,14 +279,22 @@ int virtual_arm_main(int argc, char** argv) {
     faults[fault_count++] = f;
   }
   if (iface == nullptr) {
-    std::fprintf(stderr, "spb virtual-arm: --iface is required\n%s", kUsage);
+    std::fprintf(stderr, "spb virtual-arm: --iface is required (see spb virtual-arm --help)\n");
     return 2;
   }
-  for (std::size_t i = 0; i < fault_count; ++i) {
-    if (faults[i].joint >= config.nodes) {
-      std::fprintf(stderr, "spb virtual-arm: fault on joint %d but only %d nodes\n", faults[i].joint, config.nodes);
-      return 2;
-    }
+  int highest_joint = -1;
+  for (std::size_t i = 0; i < fault_count; ++i) highest_joint = std::max(highest_joint, faults[i].joint);
+  for (std::size_t i = 0; i < mute_count; ++i) highest_joint = std::max(highest_joint, sdo_mute[i]);
+  for (std::size_t i = 0; i < abort_count; ++i) highest_joint = std::max(highest_joint, sdo_abort[i].first);
+  if (highest_joint >= config.nodes) {
+    std::fprintf(stderr, "spb virtual-arm: an option names joint %d but there are only %d nodes (joints 0..%d)\n",
+                 highest_joint, config.nodes, config.nodes - 1);
+    return 2;
+  }
+  if (static_cast<int>(initial_count) > config.nodes) {
+    std::fprintf(stderr, "spb virtual-arm: --initial-deg has %zu values but there are only %d nodes\n", initial_count,
+                 config.nodes);
+    return 2;
   }
 
   static port::linux_::SocketCanBus bus;
@@ -304,13 +308,9 @@ int virtual_arm_main(int argc, char** argv) {
   }
   static port::sim::VirtualPrlArm arm(bus, config);
   for (int i = 0; i < arm.nodes(); ++i) arm.node(i).set_position_mdeg(initial_deg[static_cast<std::size_t>(i)] * 1000.0);
-  for (std::size_t i = 0; i < mute_count; ++i) {
-    if (sdo_mute[i] < arm.nodes()) arm.node(sdo_mute[i]).set_sdo_mute(true);
-  }
+  for (std::size_t i = 0; i < mute_count; ++i) arm.node(sdo_mute[i]).set_sdo_mute(true);
   for (std::size_t i = 0; i < abort_count; ++i) {
-    if (sdo_abort[i].first < arm.nodes()) {
-      arm.node(sdo_abort[i].first).abort_sdo_index(static_cast<std::uint16_t>(sdo_abort[i].second));
-    }
+    arm.node(sdo_abort[i].first).abort_sdo_index(static_cast<std::uint16_t>(sdo_abort[i].second));
   }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
