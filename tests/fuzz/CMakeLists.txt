@@ -21,7 +21,12 @@ else()
   set(fuzz_why "no clang++ found (install clang and libclang-rt-dev)")
 endif()
 
-# spb_add_fuzz(name source library-sources...)
+file(GLOB_RECURSE fuzz_headers CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/core/include/*.hpp
+  ${PROJECT_SOURCE_DIR}/hal/include/*.hpp ${PROJECT_SOURCE_DIR}/port/linux/include/*.hpp
+  ${PROJECT_SOURCE_DIR}/apps/spb/*.hpp)
+
+# spb_add_fuzz(name source library-sources...); a file NAME.dict next to the source, if any, is
+# the target's dictionary in ctest.
 function(spb_add_fuzz name source)
   if(NOT fuzz_ok)
     add_test(NAME fuzz_${name} COMMAND ${CMAKE_COMMAND} -E echo "fuzz_${name} skipped: ${fuzz_why}")
@@ -36,15 +41,19 @@ function(spb_add_fuzz name source)
   get_target_property(eigen_include Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
   add_custom_command(OUTPUT ${binary}
     COMMAND ${SPB_FUZZ_CLANGXX} ${fuzz_flags} -I${PROJECT_SOURCE_DIR}/core/include
-      -I${PROJECT_SOURCE_DIR}/hal/include -I${PROJECT_SOURCE_DIR}/port/linux/include
+      -I${PROJECT_SOURCE_DIR}/hal/include -I${PROJECT_SOURCE_DIR}/port/linux/include -I${PROJECT_SOURCE_DIR}/apps
       -isystem ${eigen_include} -DEIGEN_NO_MALLOC
       ${sources} -o ${binary}
-    DEPENDS ${sources} ${PROJECT_SOURCE_DIR}/port/linux/include/spb/port/linux/can_wire.hpp
-      ${PROJECT_SOURCE_DIR}/hal/include/spb/hal/can_bus.hpp
+    DEPENDS ${sources} ${fuzz_headers}
     COMMENT "Building fuzz target ${name} with clang" VERBATIM)
   add_custom_target(${name} ALL DEPENDS ${binary})
+  set(dictionary)
+  string(REGEX REPLACE "_fuzz$" "" stem ${name})
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${stem}.dict)
+    set(dictionary -dict=${CMAKE_CURRENT_SOURCE_DIR}/${stem}.dict)
+  endif()
   add_test(NAME fuzz_${name} COMMAND ${binary} -max_total_time=${SPB_FUZZ_SECONDS} -seed=1
-    -max_len=512 -print_final_stats=1)
+    -max_len=512 -print_final_stats=1 ${dictionary})
   set_tests_properties(fuzz_${name} PROPERTIES LABELS fuzz TIMEOUT 120)
 endfunction()
 
@@ -52,3 +61,5 @@ spb_add_fuzz(can_wire_fuzz can_wire_fuzz.cpp port/linux/src/can_wire.cpp)
 spb_add_fuzz(canopen_master_fuzz canopen_master_fuzz.cpp hal/src/canopen_bus_load.cpp
   hal/src/canopen_cia402.cpp hal/src/canopen_emcy.cpp hal/src/canopen_joint.cpp
   hal/src/canopen_sdo_client.cpp)
+spb_add_fuzz(waypoint_csv_fuzz waypoint_csv_fuzz.cpp apps/spb/waypoint_csv.cpp apps/spb/printable.cpp
+  apps/spb/strict_number.cpp apps/spb/sampling_grid.cpp core/src/trajectory.cpp core/src/time_parameterization.cpp)
