@@ -124,13 +124,13 @@ int parse_options(int argc, char** argv, PlanOptions& o) {
       }
     } else if (arg == "-o") {
       const char* v = value();
-      if (v == nullptr) return usage_error("-o needs a file name");
+      if (v == nullptr || *v == '\0') return usage_error("-o needs a file name");
       o.output = v;
     } else if (arg == "--summary") {
       o.summary = true;
     } else if (arg == "--emit-waypoints") {
       const char* v = value();
-      if (v == nullptr) return usage_error("--emit-waypoints needs a file name");
+      if (v == nullptr || *v == '\0') return usage_error("--emit-waypoints needs a file name");
       o.emit_waypoints = v;
     } else if (const auto* name = std::find_if(std::begin(kLimitNames), std::end(kLimitNames),
                                                [&](const char* n) { return arg == std::string("--") + n; });

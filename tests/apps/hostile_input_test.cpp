@@ -191,6 +191,14 @@ TEST(HostileInput, MessagesAreShortPrintableAndPrecise) {
   EXPECT_LT(option.err.size(), 200U);
 }
 
+// Every option value of spb plan is a plain decimal number or a non-empty name.
+TEST(HostileInput, PlanOptionValuesAreStrict) {
+  for (const std::string args : {"-o ''", "--emit-waypoints ''", "--rate 0x10", "--rate ' 5'", "--rate 5hz",
+                                 "--rate 1e999", "--rate inf", "--max-speed 1,5"}) {
+    expect_refused(plan_text(kTwo, args), "spb plan: ", args);
+  }
+}
+
 // Case 11: the dispatcher's usage errors are one line.
 TEST(HostileInput, DispatcherUsageErrorsAreOneLine) {
   expect_refused(run_command(spb_program()), "no command", "no command");
