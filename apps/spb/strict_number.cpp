@@ -80,7 +80,8 @@ bool parse_decimal_in(std::string_view text, double min, double max, double& out
 bool parse_integer(std::string_view text, std::int64_t min, std::int64_t max, std::int64_t& out) {
   std::string_view s = text;
   if (!s.empty() && s.front() == '+') s.remove_prefix(1);
-  if (s.empty() || !(is_digit(s.front()) || (s.front() == '-' && s.size() > 1 && is_digit(s[1])))) return false;
+  const std::size_t sign = !s.empty() && s.front() == '-' && s.data() == text.data() ? 1 : 0;
+  if (s.size() <= sign || !is_digit(s[sign])) return false;
   std::int64_t value = 0;
   const auto [end, error] = std::from_chars(s.data(), s.data() + s.size(), value);
   if (error != std::errc() || end != s.data() + s.size() || value < min || value > max) return false;

@@ -5,3 +5,8 @@ foreach(source ${tests})
   get_filename_component(stem ${source} NAME_WE)
   spb_add_test(NAME apps_${stem} SOURCES ${source} LIBS spb_hal spb_port_sim spb_port_linux LABELS apps)
 endforeach()
+
+# The spb program's helpers, compiled in (the program itself is an executable, not a library).
+spb_add_test(NAME apps_cli_helpers_test SOURCES cli_helpers_tests.cpp ${PROJECT_SOURCE_DIR}/apps/spb/printable.cpp
+  ${PROJECT_SOURCE_DIR}/apps/spb/strict_number.cpp LIBS spb_core LABELS apps)
+target_include_directories(apps_cli_helpers_test PRIVATE ${PROJECT_SOURCE_DIR}/apps)
