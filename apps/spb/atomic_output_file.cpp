@@ -49,7 +49,7 @@ void remove_temporaries_and_die(int sig) {
 }
 
 std::string cannot_write(const std::string& path, const char* reason) {
-  return "cannot write " + quoted(path, kPathEchoBytes) + ": " + reason;
+  return "cannot write " + in_quotes(path, kPathEchoBytes) + ": " + reason;
 }
 
 }  // namespace

@@ -3,7 +3,7 @@
 // listed in main.cpp. Conventions: exit 0 on success, 2 on invalid input or usage (one line
 // on stderr saying which input and what is wrong, nothing written), 1 on a runtime or output
 // failure (one line on stderr). Outputs go through AtomicOutputFile; echoed input through
-// printable() or quoted(); numbers through strict_number.hpp.
+// printable() or in_quotes(); numbers through strict_number.hpp.
 
 namespace spb::app {
 

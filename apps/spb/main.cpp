@@ -43,7 +43,7 @@ int main(int argc, char** argv) {
   }
   std::string names;
   for (const Command& c : kCommands) names += (names.empty() ? "" : ", ") + std::string(c.name);
-  std::fprintf(stderr, "spb: unknown command %s (commands: %s; see spb --help)\n", spb::app::quoted(argv[1]).c_str(),
+  std::fprintf(stderr, "spb: unknown command %s (commands: %s; see spb --help)\n", spb::app::in_quotes(argv[1]).c_str(),
                names.c_str());
   return 2;
 }

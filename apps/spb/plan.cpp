@@ -139,7 +139,7 @@ int parse_options(int argc, char** argv, PlanOptions& o) {
         return usage_error(arg + " needs a number from 1e-6 to 1e6");
       }
     } else if (!arg.empty() && arg[0] == '-') {
-      return usage_error("unknown option " + quoted(arg));
+      return usage_error("unknown option " + in_quotes(arg));
     } else if (o.input.empty()) {
       o.input = arg;
     } else {
@@ -149,7 +149,7 @@ int parse_options(int argc, char** argv, PlanOptions& o) {
   if (o.input.empty()) return usage_error("no waypoint file given");
   for (const std::string* output : {&o.output, &o.emit_waypoints}) {
     if (!output->empty() && same_file(*output, o.input)) {
-      return usage_error("output " + quoted(*output, kPathEchoBytes) + " is the input file");
+      return usage_error("output " + in_quotes(*output, kPathEchoBytes) + " is the input file");
     }
   }
   if (!o.output.empty() && (o.output == o.emit_waypoints || same_file(o.output, o.emit_waypoints))) {

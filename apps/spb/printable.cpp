@@ -78,7 +78,7 @@ std::string printable(std::string_view text, std::size_t max_bytes) {
   return out;
 }
 
-std::string quoted(std::string_view text, std::size_t max_bytes) {
+std::string in_quotes(std::string_view text, std::size_t max_bytes) {
   std::string out = "'";
   append_escaped(out, text, max_bytes, '\'');
   return out + "'";

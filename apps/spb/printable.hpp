@@ -20,7 +20,7 @@ inline constexpr std::size_t kPathEchoBytes = 512;
 /// escaped; when longer than `max_bytes` cut there and followed by "... (N bytes)".
 std::string printable(std::string_view text, std::size_t max_bytes = kEchoBytes);
 
-/// printable(text) between single quotes (a quote inside is escaped as \').
-std::string quoted(std::string_view text, std::size_t max_bytes = kEchoBytes);
+/// printable(text) between single quotes (a quote inside is escaped as \'); not std::quoted.
+std::string in_quotes(std::string_view text, std::size_t max_bytes = kEchoBytes);
 
 }  // namespace spb::app

@@ -81,7 +81,7 @@ int load_task_or_file(const char* command, const std::string& task, const std::s
   WaypointFile file;
   if (!task.empty()) {
     if (!builtin_task(task, waypoints)) {
-      std::fprintf(stderr, "spb %s: no built-in task %s (tasks: %s)\n", command, quoted(task).c_str(), kBuiltinTaskNames);
+      std::fprintf(stderr, "spb %s: no built-in task %s (tasks: %s)\n", command, in_quotes(task).c_str(), kBuiltinTaskNames);
       return 2;
     }
   } else {

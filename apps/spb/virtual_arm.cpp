@@ -170,12 +170,12 @@ int virtual_arm_main(int argc, char** argv) {
       continue;
     }
     if (i + 1 >= argc) {
-      std::fprintf(stderr, "spb virtual-arm: %s needs a value (see spb virtual-arm --help)\n", quoted(a).c_str());
+      std::fprintf(stderr, "spb virtual-arm: %s needs a value (see spb virtual-arm --help)\n", in_quotes(a).c_str());
       return 2;
     }
     const char* v = argv[++i];
     auto bad = [&](const char* what) {
-      std::fprintf(stderr, "spb virtual-arm: %s %s: %s\n", quoted(a).c_str(), quoted(v).c_str(), what);
+      std::fprintf(stderr, "spb virtual-arm: %s %s: %s\n", in_quotes(a).c_str(), in_quotes(v).c_str(), what);
       return 2;
     };
     if (std::strcmp(a, "--iface") == 0) {
@@ -252,7 +252,7 @@ int virtual_arm_main(int argc, char** argv) {
       if (std::strcmp(a, o.name) == 0) option = &o;
     }
     if (option == nullptr) {
-      std::fprintf(stderr, "spb virtual-arm: unknown option %s (see spb virtual-arm --help)\n", quoted(a).c_str());
+      std::fprintf(stderr, "spb virtual-arm: unknown option %s (see spb virtual-arm --help)\n", in_quotes(a).c_str());
       return 2;
     }
     if (fault_count == faults.size()) return bad("too many faults (32 at most)");

@@ -43,16 +43,16 @@ std::vector<std::string_view> split(std::string_view line) {
 std::string check_cell(std::string_view cell, std::size_t k, double& value) {
   switch (parse_decimal(cell, value)) {
     case NumberStatus::Ok: break;
-    case NumberStatus::NotANumber: return quoted(cell) + " is not a number";
-    case NumberStatus::NotFinite: return quoted(cell) + ": value is not finite";
-    case NumberStatus::TooLarge: return quoted(cell) + " is too large for a double";
+    case NumberStatus::NotANumber: return in_quotes(cell) + " is not a number";
+    case NumberStatus::NotFinite: return in_quotes(cell) + ": value is not finite";
+    case NumberStatus::TooLarge: return in_quotes(cell) + " is too large for a double";
   }
   const bool time = k == kT || k == kTb;
   const double bound = time ? kMaxWaypointTime : kMaxWaypointPosition;
   if ((time || k <= kZ) && std::abs(value) > bound) {
     char detail[96];
     std::snprintf(detail, sizeof detail, " is beyond the %g %s this program accepts", bound, time ? "s" : "m");
-    return quoted(cell) + detail;
+    return in_quotes(cell) + detail;
   }
   return "";
 }
@@ -159,7 +159,7 @@ bool parse_waypoint_csv(std::string_view text, const std::string& path, Waypoint
         std::size_t k = 0;
         while (k < kColumns.size() && kColumns[k] != cells[c]) ++k;
         if (k == kColumns.size()) {
-          error.message = "unknown column " + quoted(cells[c]) + " (expected t,tb,x,y,z,qw,qx,qy,qz)";
+          error.message = "unknown column " + in_quotes(cells[c]) + " (expected t,tb,x,y,z,qw,qx,qy,qz)";
           return false;
         }
         if (index[k] >= 0) {
@@ -234,7 +234,7 @@ bool limits_from_comments(const WaypointFile& file, double (&limits)[4], InputEr
         std::snprintf(range, sizeof range, "%g to %g", kMinLimit, kMaxLimit);
         error = {file.path, c.line, "limits: expected key=value with key max-speed, max-accel, "
                                     "max-angular-speed or max-angular-accel and value " + std::string(range) +
-                                    ", got " + quoted(item)};
+                                    ", got " + in_quotes(item)};
         return false;
       }
       if (std::isnan(limits[k])) limits[k] = value;

@@ -88,7 +88,7 @@ TEST(Printable, KeepsPlainTextAndEscapesTheRest) {
   EXPECT_EQ(spb::app::printable("plain text, UTF-8 \xC3\xA9"), "plain text, UTF-8 \xC3\xA9");
   EXPECT_EQ(spb::app::printable("a\x1B[2Jb\r\n\t\\"), "a\\x1B[2Jb\\r\\n\\t\\\\");
   EXPECT_EQ(spb::app::printable("\xEF\xBB\xBFt\xE2\x80\xAE\xC2\x9B\xFF"), "\\u{FEFF}t\\u{202E}\\u{009B}\\xFF");
-  EXPECT_EQ(spb::app::quoted("bob's"), "'bob\\'s'");
+  EXPECT_EQ(spb::app::in_quotes("bob's"), "'bob\\'s'");
   EXPECT_EQ(spb::app::printable(std::string(100, 'a'), 10), "aaaaaaaaaa... (100 bytes)");
 }
 
