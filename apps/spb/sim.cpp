@@ -2,20 +2,27 @@
 // 1 kHz, as fast as the machine runs. Prints a tracking summary and,
 // with --out, writes CSV files and gnuplot PNG plots.
 
+#include <sys/wait.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <iterator>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "spb/atomic_output_file.hpp"
 #include "spb/commands.hpp"
+#include "spb/latency_stats.hpp"
 #include "spb/lwa4d.hpp"
 #include "spb/port/sim/kinematic_arm.hpp"
+#include "spb/printable.hpp"
+#include "spb/strict_number.hpp"
 #include "spb/tasks.hpp"
 #include "spb/tracking_cycle.hpp"
 #include "spb/trajectory.hpp"
@@ -84,11 +91,7 @@ struct SimOptions {
   port::sim::KinematicArmConfig arm;
 };
 
-bool parse_number(const char* text, double& value) {
-  char* end = nullptr;
-  value = std::strtod(text, &end);
-  return end != text && *end == '\0' && std::isfinite(value);
-}
+bool parse_number(const char* text, double& value) { return parse_decimal(text, value) == NumberStatus::Ok; }
 
 // "T:pause,T:resume,T:speed F,T:stop" in time order. Returns false with `bad` set to the item.
 bool parse_events(const std::string& list, std::vector<SimEvent>& events, std::string& bad) {
@@ -137,34 +140,42 @@ int parse_options(int argc, char** argv, SimOptions& opt) {
       std::string bad;
       if (!parse_events(argv[++i], opt.events, bad)) {
         std::fprintf(stderr,
-                     "spb sim: --events: '%s' is not T:pause, T:resume, T:stop or T:speed F (T in s, in time order, "
-                     "F in [0, 1])\n", bad.c_str());
+                     "spb sim: --events: %s is not T:pause, T:resume, T:stop or T:speed F (T in s, in time order, "
+                     "F in [0, 1])\n", in_quotes(bad).c_str());
         return 2;
       }
     } else if (a == "--speed" && has_value) {
       if (!parse_number(argv[++i], number) || number < 0.0 || number > 1.0) {
-        std::fprintf(stderr, "spb sim: --speed needs a factor from 0 to 1, got '%s'\n", argv[i]);
+        std::fprintf(stderr, "spb sim: --speed needs a factor from 0 to 1, got %s\n", in_quotes(argv[i]).c_str());
         return 2;
       }
       opt.speed = number;
     } else if ((a == "--duration" || a == "--lag" || a == "--noise" || a == "--seed") && has_value) {
       if (!parse_number(argv[++i], number) || number < 0.0 || (a == "--duration" && number == 0.0)) {
-        std::fprintf(stderr, "spb sim: %s needs a positive number, got '%s'\n", a.c_str(), argv[i]);
+        std::fprintf(stderr, "spb sim: %s needs a positive number, got %s\n", a.c_str(), in_quotes(argv[i]).c_str());
         return 2;
       }
       if (a == "--duration" && number > kMaxSimulatedTime) {
-        std::fprintf(stderr, "spb sim: --duration %s s is longer than the %.0f s spb sim simulates\n", argv[i],
+        std::fprintf(stderr, "spb sim: --duration %s s is longer than the %.0f s spb sim simulates\n", in_quotes(argv[i]).c_str(),
                      kMaxSimulatedTime);
         return 2;
       }
       if (a == "--duration") opt.duration = number;
       if (a == "--lag") opt.arm.velocity_lag = number;
       if (a == "--noise") opt.arm.position_noise = number;
-      if (a == "--seed") opt.arm.seed = static_cast<std::uint64_t>(number);
+      if (a == "--seed" && !parse_unsigned(argv[i], opt.arm.seed)) {
+        std::fprintf(stderr, "spb sim: --seed needs an integer from 0 to 2^64-1, got %s\n", in_quotes(argv[i]).c_str());
+        return 2;
+      }
+      if ((a == "--lag" && number > 10.0) || (a == "--noise" && number > 1.0)) {
+        std::fprintf(stderr, "spb sim: %s %s is out of range (--lag at most 10 s, --noise at most 1 rad)\n", a.c_str(),
+                     in_quotes(argv[i]).c_str());
+        return 2;
+      }
     } else if (!a.empty() && a[0] != '-' && opt.input.empty()) {
       opt.input = a;
     } else {
-      std::fprintf(stderr, "spb sim: unexpected argument '%s' (see spb sim --help)\n", a.c_str());
+      std::fprintf(stderr, "spb sim: unexpected argument %s (see spb sim --help)\n", in_quotes(a).c_str());
       return 2;
     }
   }
@@ -212,50 +223,74 @@ struct Summary {
   long damped = 0;
   int joint_past_limit = -1;
   double worst_excursion = 0.0;
-  std::vector<double> compute_us;
+  // Per-cycle compute time: 10 ns bins up to 1 ms, exact maximum (memory independent of the
+  // duration).
+  std::unique_ptr<LatencyHistogram<100000>> compute =
+      std::make_unique<LatencyHistogram<100000>>(std::chrono::nanoseconds(10));
 };
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  const auto k = static_cast<std::size_t>(std::min<double>(static_cast<double>(v.size() - 1),
-                                                           std::floor(p * static_cast<double>(v.size()))));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
+// The files of --out: CSV records streamed from the first cycle, the gnuplot script and the
+// plots written at the end.
+constexpr const char* kOutputNames[] = {"trajectory.csv",      "joints.csv",          "plots.gp",
+                                        "orientation.png",     "translation.png",     "angular_velocity.png",
+                                        "linear_velocity.png", "joint_positions.png", "joint_velocities.png",
+                                        "tracking_error.png",  "speed_factor.png"};
+
+struct SimOutputs {
+  AtomicOutputFile trajectory;
+  AtomicOutputFile joints;
+};
+
+// Makes the folder and opens the CSV files (as temporaries) before anything is simulated.
+// Returns -1, or an exit status after one line on stderr.
+int open_outputs(const SimOptions& opt, SimOutputs& out) {
+  for (const char* name : kOutputNames) {
+    const std::string path = opt.out + "/" + name;
+    if (!opt.input.empty() && same_file(path, opt.input)) {
+      std::fprintf(stderr, "spb sim: output %s is the input file\n", in_quotes(path, kPathEchoBytes).c_str());
+      return 2;
+    }
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(opt.out, ec);
+  if (ec) {
+    std::fprintf(stderr, "spb sim: cannot make the folder %s: %s\n", in_quotes(opt.out, kPathEchoBytes).c_str(),
+                 ec.message().c_str());
+    return 1;
+  }
+  std::string error;
+  if (!out.trajectory.open(opt.out + "/trajectory.csv", error) || !out.joints.open(opt.out + "/joints.csv", error)) {
+    std::fprintf(stderr, "spb sim: %s\n", error.c_str());
+    return 1;
+  }
+  std::FILE* traj = out.trajectory.file();
+  std::FILE* joints = out.joints.file();
+  std::fputs("t,ref_x,ref_y,ref_z,ref_qw,ref_qx,ref_qy,ref_qz,ref_vx,ref_vy,ref_vz,ref_wx,ref_wy,"
+             "ref_wz,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,position_error,orientation_error\n",
+             traj);
+  std::fputs("t,phi1,phi2,phi3,phi4,phi5,phi6,phi7,dphi1,dphi2,dphi3,dphi4,dphi5,dphi6,dphi7,"
+             "ddphi1,ddphi2,ddphi3,ddphi4,ddphi5,ddphi6,ddphi7,tau,sigma,limit,limiting_joint,state\n",
+             joints);
+  return -1;
 }
 
-bool write_csv(const std::string& dir, const std::vector<Record>& records) {
-  std::FILE* traj = std::fopen((dir + "/trajectory.csv").c_str(), "w");
-  std::FILE* joints = std::fopen((dir + "/joints.csv").c_str(), "w");
-  bool ok = traj != nullptr && joints != nullptr;
-  if (ok) {
-    std::fputs("t,ref_x,ref_y,ref_z,ref_qw,ref_qx,ref_qy,ref_qz,ref_vx,ref_vy,ref_vz,ref_wx,ref_wy,"
-               "ref_wz,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,position_error,orientation_error\n",
-               traj);
-    std::fputs("t,phi1,phi2,phi3,phi4,phi5,phi6,phi7,dphi1,dphi2,dphi3,dphi4,dphi5,dphi6,dphi7,"
-               "ddphi1,ddphi2,ddphi3,ddphi4,ddphi5,ddphi6,ddphi7,tau,sigma,limit,limiting_joint,state\n",
-               joints);
-    for (const Record& r : records) {
-      std::fprintf(traj, "%.6f", r.t);
-      const double cols[] = {r.ref.x.x(), r.ref.x.y(), r.ref.x.z(), r.ref.q.w(), r.ref.q.x(),
-                             r.ref.q.y(), r.ref.q.z(), r.ref.v.x(), r.ref.v.y(), r.ref.v.z(),
-                             r.ref.omega.x(), r.ref.omega.y(), r.ref.omega.z(), r.pose.x.x(),
-                             r.pose.x.y(), r.pose.x.z(), r.pose.q.w(), r.pose.q.x(), r.pose.q.y(),
-                             r.pose.q.z(), r.v.x(), r.v.y(), r.v.z(), r.omega.x(), r.omega.y(),
-                             r.omega.z(), r.position_error, r.orientation_error};
-      for (const double c : cols) std::fprintf(traj, ",%.12g", c);
-      std::fputc('\n', traj);
-      std::fprintf(joints, "%.6f", r.t);
-      for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(joints, ",%.12g", r.phi(i));
-      for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(joints, ",%.12g", r.dphi(i));
-      for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(joints, ",%.12g", r.ddphi(i));
-      std::fprintf(joints, ",%.9f,%.9f,%d,%d,%d\n", r.tau, r.sigma, static_cast<int>(r.limit), r.limiting_joint + 1,
-                   static_cast<int>(r.state));
-    }
-    ok = std::ferror(traj) == 0 && std::ferror(joints) == 0;
-  }
-  if (traj != nullptr) ok = std::fclose(traj) == 0 && ok;
-  if (joints != nullptr) ok = std::fclose(joints) == 0 && ok;
-  return ok;
+// Appends one cycle to the CSV files.
+void write_record(const Record& r, std::FILE* traj, std::FILE* joints) {
+  std::fprintf(traj, "%.6f", r.t);
+  const double cols[] = {r.ref.x.x(), r.ref.x.y(), r.ref.x.z(), r.ref.q.w(), r.ref.q.x(),
+                         r.ref.q.y(), r.ref.q.z(), r.ref.v.x(), r.ref.v.y(), r.ref.v.z(),
+                         r.ref.omega.x(), r.ref.omega.y(), r.ref.omega.z(), r.pose.x.x(),
+                         r.pose.x.y(), r.pose.x.z(), r.pose.q.w(), r.pose.q.x(), r.pose.q.y(),
+                         r.pose.q.z(), r.v.x(), r.v.y(), r.v.z(), r.omega.x(), r.omega.y(),
+                         r.omega.z(), r.position_error, r.orientation_error};
+  for (const double c : cols) std::fprintf(traj, ",%.12g", c);
+  std::fputc('\n', traj);
+  std::fprintf(joints, "%.6f", r.t);
+  for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(joints, ",%.12g", r.phi(i));
+  for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(joints, ",%.12g", r.dphi(i));
+  for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(joints, ",%.12g", r.ddphi(i));
+  std::fprintf(joints, ",%.9f,%.9f,%d,%d,%d\n", r.tau, r.sigma, static_cast<int>(r.limit), r.limiting_joint + 1,
+               static_cast<int>(r.state));
 }
 
 // Quotes a path for /bin/sh.
@@ -265,14 +300,24 @@ std::string shell_quote(const std::string& s) {
   return r + "'";
 }
 
-// Writes DIR/plots.gp and runs gnuplot on it; returns the PNG names, empty if gnuplot failed.
-std::vector<std::string> write_plots(const std::string& dir, const std::string& title) {
-  const std::vector<std::string> pngs = {"orientation.png",      "translation.png",     "angular_velocity.png",
-                                         "linear_velocity.png",  "joint_positions.png", "joint_velocities.png",
-                                         "tracking_error.png",   "speed_factor.png"};
-  const std::string script = dir + "/plots.gp";
-  std::FILE* gp = std::fopen(script.c_str(), "w");
-  if (gp == nullptr) return {};
+// `text` as the contents of a gnuplot single-quoted string: printable, and ' doubled (the
+// only escape inside such a string, gnuplot manual "Strings").
+std::string gnuplot_text(const std::string& text) {
+  std::string r;
+  for (const char c : printable(text, kPathEchoBytes)) r += c == '\'' ? std::string("''") : std::string(1, c);
+  return r;
+}
+
+// Writes DIR/plots.gp and runs gnuplot on it. Returns true, or false after one line on stderr.
+bool write_plots(const std::string& dir, const std::string& name) {
+  const std::string title = gnuplot_text(name);
+  AtomicOutputFile script;
+  std::string error;
+  if (!script.open(dir + "/plots.gp", error)) {
+    std::fprintf(stderr, "spb sim: %s\n", error.c_str());
+    return false;
+  }
+  std::FILE* gp = script.file();
   const auto limits = lwa4d_limits<double>();
   std::fprintf(gp,
                "set datafile separator ','\nset terminal pngcairo size 1000,600 noenhanced\n"
@@ -326,10 +371,18 @@ std::vector<std::string> write_plots(const std::string& dir, const std::string& 
                "plot joints u 1:24 w l lw 2 axes x1y1 t 'sigma = d(tau)/dt', "
                "joints u 1:26 w p pt 7 ps 0.3 axes x1y2 t 'limiting joint'\n",
                title.c_str());
-  std::fclose(gp);
-  const std::string command = "cd " + shell_quote(dir) + " && gnuplot plots.gp >/dev/null 2>&1";
-  if (std::system(command.c_str()) != 0) return {};
-  return pngs;
+  if (!script.commit(error)) {
+    std::fprintf(stderr, "spb sim: %s\n", error.c_str());
+    return false;
+  }
+  const std::string command = "cd -- " + shell_quote(dir) + " && gnuplot plots.gp >/dev/null 2>&1";
+  const int status = std::system(command.c_str());
+  if (status != 0) {
+    std::fprintf(stderr, "spb sim: gnuplot failed on %s (status %d); the CSV files are written\n",
+                 in_quotes(dir + "/plots.gp", kPathEchoBytes).c_str(), WIFEXITED(status) ? WEXITSTATUS(status) : -1);
+    return false;
+  }
+  return true;
 }
 
 bool gnuplot_available() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
@@ -337,6 +390,7 @@ bool gnuplot_available() { return std::system("command -v gnuplot >/dev/null 2>&
 }  // namespace
 
 int sim_main(int argc, char** argv) {
+  AtomicOutputFile::remove_temporaries_on_signals();
   SimOptions opt;
   if (const int status = parse_options(argc, argv, opt); status >= 0) return status;
 
@@ -371,7 +425,10 @@ int sim_main(int argc, char** argv) {
   // way it is bounded, so that a run held by a pause or a limit still terminates.
   const double stop_after = opt.duration > 0.0 ? opt.duration : kMaxSimulatedTime;
   const auto max_cycles = static_cast<long>(std::min(kMaxSimulatedTime, stop_after + 60.0) / kPeriod);
-  std::vector<Record> records;
+  SimOutputs outputs;
+  if (!opt.out.empty()) {
+    if (const int status = open_outputs(opt, outputs); status >= 0) return status;
+  }
   Summary sum;
   Cycle::Output out;
   Cycle::Input in;
@@ -409,15 +466,18 @@ int sim_main(int argc, char** argv) {
       std::fprintf(stderr, "spb sim: command at t = %.3f s: %s\n", t0 + t, to_string(c.error()));
       return 1;
     }
-    sum.compute_us.push_back(std::chrono::duration<double, std::micro>(toc - tic).count());
+    sum.compute->record(std::chrono::duration_cast<std::chrono::nanoseconds>(toc - tic));
 
     const Lwa4dVector& phi = arm.true_position();
     const Pose<double> actual = chain.forward_kinematics(phi);
     const Eigen::Matrix<double, 6, 1> twist = chain.jacobian(phi) * arm.true_velocity();
     const double pe = (actual.x - out.reference.x).norm();
     const double oe = rotation_vector<double>(actual.q * out.reference.q.conjugate()).norm();
-    records.push_back({t0 + t, out.reference, actual, twist.head<3>(), twist.tail<3>(), pe, oe, phi, out.velocity,
-                       out.acceleration, out.clock_time, out.sigma, out.limit, out.limiting_joint, out.state});
+    if (!opt.out.empty()) {
+      write_record({t0 + t, out.reference, actual, twist.head<3>(), twist.tail<3>(), pe, oe, phi, out.velocity,
+                    out.acceleration, out.clock_time, out.sigma, out.limit, out.limiting_joint, out.state},
+                   outputs.trajectory.file(), outputs.joints.file());
+    }
 
     sum.max_position = std::max(sum.max_position, pe);
     sum.max_orientation = std::max(sum.max_orientation, oe);
@@ -459,7 +519,8 @@ int sim_main(int argc, char** argv) {
 
   const double n = static_cast<double>(cycles);
   const std::string name = opt.task.empty() ? opt.input : "task " + opt.task;
-  std::printf("spb sim: %s, %d waypoints, %.3f s at 1 kHz (%ld cycles), kinematic LWA4D%s\n", name.c_str(),
+  std::printf("spb sim: %s, %d waypoints, %.3f s at 1 kHz (%ld cycles), kinematic LWA4D%s\n",
+              printable(name, kPathEchoBytes).c_str(),
               trajectory->size(), static_cast<double>(cycles) * kPeriod, cycles,
               opt.arm.velocity_lag > 0.0 || opt.arm.position_noise > 0.0 ? " with lag/noise" : "");
   std::printf("  start configuration  found in %.3f s simulated (residual %.2g m, %.2g rad)\n",
@@ -503,25 +564,25 @@ int sim_main(int argc, char** argv) {
   } else {
     std::printf("  joint limits         none crossed\n");
   }
+  const auto us = [](std::chrono::nanoseconds d) { return static_cast<double>(d.count()) / 1e3; };
   std::printf("  compute per cycle    median %.2f us   p99 %.2f us   max %.2f us (tracking cycle)\n",
-              percentile(sum.compute_us, 0.5), percentile(sum.compute_us, 0.99),
-              *std::max_element(sum.compute_us.begin(), sum.compute_us.end()));
+              us(sum.compute->quantile(0.5)), us(sum.compute->quantile(0.99)), us(sum.compute->max()));
 
   if (!opt.out.empty()) {
-    const std::string mk = "mkdir -p " + shell_quote(opt.out);
-    if (std::system(mk.c_str()) != 0 || !write_csv(opt.out, records)) {
-      std::fprintf(stderr, "spb sim: cannot write CSV files in '%s'\n", opt.out.c_str());
+    std::string error;
+    if (!outputs.trajectory.commit(error) || !outputs.joints.commit(error)) {
+      std::fprintf(stderr, "spb sim: %s\n", error.c_str());
       return 1;
     }
-    std::printf("  wrote                %s/trajectory.csv, %s/joints.csv\n", opt.out.c_str(), opt.out.c_str());
+    const std::string dir = printable(opt.out, kPathEchoBytes);
+    std::printf("  wrote                %s/trajectory.csv, %s/joints.csv\n", dir.c_str(), dir.c_str());
     if (!gnuplot_available()) {
       std::printf("  plots                gnuplot not found: no PNG plots (install gnuplot-nox); CSV written\n");
     } else {
-      const std::vector<std::string> pngs = write_plots(opt.out, name);
-      if (pngs.empty()) {
-        std::printf("  plots                gnuplot failed (script: %s/plots.gp); CSV written\n", opt.out.c_str());
+      if (!write_plots(opt.out, name)) return 1;
+      for (std::size_t i = 3; i < std::size(kOutputNames); ++i) {
+        std::printf("  plot                 %s/%s\n", dir.c_str(), kOutputNames[i]);
       }
-      for (const std::string& p : pngs) std::printf("  plot                 %s/%s\n", opt.out.c_str(), p.c_str());
     }
   }
   return on_path && out.disable ? 0 : 1;
