@@ -6,6 +6,8 @@
 // stop at once).
 
 #include <poll.h>
+#include <net/if.h>
+#include <sched.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -22,6 +24,7 @@
 #include <thread>
 #include <vector>
 
+#include "spb/atomic_output_file.hpp"
 #include "spb/commands.hpp"
 #include "spb/cyclic_executive.hpp"
 #include "spb/hal/joint_drives.hpp"
@@ -30,7 +33,9 @@
 #include "spb/port/linux/rt_setup.hpp"
 #include "spb/port/linux/telemetry_writer.hpp"
 #include "spb/run_drives.hpp"
+#include "spb/printable.hpp"
 #include "spb/spsc_ring.hpp"
+#include "spb/strict_number.hpp"
 #include "spb/tasks.hpp"
 #include "spb/tracking_cycle.hpp"
 #include "spb/trajectory.hpp"
@@ -119,15 +124,19 @@ struct RunOptions {
   std::uint32_t late_cycles = 3;
 };
 
-bool parse_number(const char* text, double& value) {
-  char* end = nullptr;
-  value = std::strtod(text, &end);
-  return end != text && *end == '\0' && std::isfinite(value);
-}
+bool parse_number(const char* text, double& value) { return parse_decimal(text, value) == NumberStatus::Ok; }
 
 int usage_error(const char* what, const char* arg) {
-  std::fprintf(stderr, "spb run: %s '%s' (see spb run --help)\n", what, arg);
+  std::fprintf(stderr, "spb run: %s %s (see spb run --help)\n", what, in_quotes(arg).c_str());
   return 2;
+}
+
+// True when this process may run on CPU `cpu`.
+bool cpu_allowed(int cpu) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  return cpu < CPU_SETSIZE && sched_getaffinity(0, sizeof set, &set) == 0 &&
+         CPU_ISSET(static_cast<std::size_t>(cpu), &set);
 }
 
 // Returns -1 to continue, or the exit status.
@@ -185,9 +194,11 @@ int parse_options(int argc, char** argv, RunOptions& opt) {
       }
       opt.late_cycles = static_cast<std::uint32_t>(number);
     } else if ((a == "--cpu" || a == "--stop-after-overruns") && has_value) {
-      if (!parse_number(argv[++i], number) || number < 0.0 || number > 1e6 || number != std::floor(number) ||
-          (a == "--stop-after-overruns" && number == 0.0)) {
-        return usage_error(a == "--cpu" ? "--cpu needs a CPU number, got" : "--stop-after-overruns needs N >= 1, got",
+      if (!parse_number(argv[++i], number) || number < 0.0 || number > 4294967295.0 || number != std::floor(number) ||
+          (a == "--stop-after-overruns" && number == 0.0) ||
+          (a == "--cpu" && !(number < CPU_SETSIZE && cpu_allowed(static_cast<int>(number))))) {
+        return usage_error(a == "--cpu" ? "--cpu needs a CPU this process may run on, got"
+                                        : "--stop-after-overruns needs N from 1 to 4294967295, got",
                            argv[i]);
       }
       if (a == "--cpu") opt.cpu = static_cast<int>(number);
@@ -202,6 +213,12 @@ int parse_options(int argc, char** argv, RunOptions& opt) {
     std::fprintf(stderr, "spb run: give either a waypoint file or --task NAME (see spb run --help)\n");
     return 2;
   }
+  if (!opt.log.empty() && !opt.input.empty() && same_file(opt.log, opt.input)) {
+    return usage_error("--log names the input file:", opt.log.c_str());
+  }
+  if (opt.drives.iface.size() >= IFNAMSIZ) {
+    return usage_error("--iface needs an interface name of at most 15 characters, got", opt.drives.iface.c_str());
+  }
   if (opt.print_start) return -1;
   const std::string& drives = opt.drives.name;
   if (drives.empty()) {
@@ -209,7 +226,7 @@ int parse_options(int argc, char** argv, RunOptions& opt) {
     return 2;
   }
   if (drives != "sim" && drives != "canopen") {
-    std::fprintf(stderr, "spb run: unknown drives '%s' (available: %s)\n", drives.c_str(), kRunDriveNames);
+    std::fprintf(stderr, "spb run: unknown drives %s (available: %s)\n", in_quotes(drives).c_str(), kRunDriveNames);
     return 2;
   }
   if ((drives == "canopen") == opt.drives.iface.empty()) {
@@ -407,6 +424,7 @@ void install_signal_handlers() {
   sigaction(SIGINT, &action, nullptr);
   sigaction(SIGTERM, &action, nullptr);
   sigaction(SIGHUP, &action, nullptr);
+  signal(SIGXFSZ, SIG_IGN);  // an exceeded file-size limit is a write error of the log
 }
 
 const char* signal_name(int sig) {
@@ -650,10 +668,13 @@ int run_main(int argc, char** argv) {
   done.store(true);
   if (progress.joinable()) progress.join();
   commands.join();
-  Status log_status;
+  // The writer counts what went into the stdio buffer; after a write error the file holds an
+  // unknown part of it, so no count is claimed then.
+  bool log_ok = true;
   if (writer) {
-    log_status = writer->stop();
-    if (std::fclose(log) != 0) log_status = Error::IoError;
+    log_ok = writer->stop().ok();
+    log_ok = std::ferror(log) == 0 && log_ok;
+    log_ok = std::fclose(log) == 0 && log_ok;
   }
   if (!result.ok()) {
     std::fprintf(stderr, "spb run: executive: %s\n", to_string(result.error()));
@@ -677,8 +698,11 @@ int run_main(int argc, char** argv) {
               r.cycles_run, r.skipped_releases, r.overruns, r.max_consecutive_overruns);
   print_latency("release jitter", executive->jitter());
   print_latency("execution time", executive->execution());
-  if (loop->log) {
-    std::printf("telemetry: %" PRIu64 " records written to %s, %zu dropped\n", writer->written(), opt.log.c_str(),
+  if (loop->log && log_ok) {
+    std::printf("telemetry: %" PRIu64 " records written to %s, %zu dropped\n", writer->written(),
+                printable(opt.log, kPathEchoBytes).c_str(), g_ring.dropped());
+  } else if (loop->log) {
+    std::printf("telemetry: writing %s FAILED (see stderr), %zu dropped\n", printable(opt.log, kPathEchoBytes).c_str(),
                 g_ring.dropped());
   } else {
     std::printf("telemetry: off (no --log)\n");
@@ -691,8 +715,9 @@ int run_main(int argc, char** argv) {
     any_step = true;
   }
   std::printf("%s\n", any_step ? "" : " off (no --rt)");
-  if (!log_status.ok()) {
-    std::fprintf(stderr, "spb run: writing '%s' failed: %s\n", opt.log.c_str(), to_string(log_status.error()));
+  if (!log_ok) {
+    std::fprintf(stderr, "spb run: cannot write %s: write error; the log is incomplete\n",
+                 in_quotes(opt.log, kPathEchoBytes).c_str());
     return 1;
   }
   return reason == StopReason::Completed || reason == StopReason::Request ? 0 : 1;
