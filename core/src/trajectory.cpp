@@ -12,11 +12,15 @@ template Sample<double> Trajectory<kDefaultTrajectoryCapacity, double>::evaluate
     double, TrajectoryCursor&) const noexcept;
 template Sample<double> Trajectory<kDefaultTrajectoryCapacity, double>::evaluate<Eval::Acceleration>(
     double, TrajectoryCursor&) const noexcept;
+template Sample<double> Trajectory<kDefaultTrajectoryCapacity, double>::evaluate<Eval::Jerk>(
+    double, TrajectoryCursor&) const noexcept;
 template Sample<float> Trajectory<kDefaultTrajectoryCapacity, float>::evaluate<Eval::Pose>(
     float, TrajectoryCursor&) const noexcept;
 template Sample<float> Trajectory<kDefaultTrajectoryCapacity, float>::evaluate<Eval::Velocity>(
     float, TrajectoryCursor&) const noexcept;
 template Sample<float> Trajectory<kDefaultTrajectoryCapacity, float>::evaluate<Eval::Acceleration>(
+    float, TrajectoryCursor&) const noexcept;
+template Sample<float> Trajectory<kDefaultTrajectoryCapacity, float>::evaluate<Eval::Jerk>(
     float, TrajectoryCursor&) const noexcept;
 
 }  // namespace spb

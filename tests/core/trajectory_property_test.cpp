@@ -1,113 +1,20 @@
-// Seeded random property tests of the trajectory: 10,000 random trajectories in double and
-// 1,000 in float, each put through every check of trajectory_checks.hpp. Rotations between
-// neighbours are random up to 180 degrees (so the 4-D angle reaches pi/2), with repeated
-// waypoints, 1e-12 rad steps, exact 180 degree steps and q / -q neighbours mixed in; waypoint
-// counts are mostly small with some at full capacity; blends are random within what NOTES 7
-// allows, up to 99.9 % of the room. Float tolerances (Tolerances<float>): |q| within 1e-6,
-// continuity checked over 2.5e-4 s steps with 2e-5 slack, derivatives within 2e-2 relative
-// beyond a round-off floor of 1e-4/tb_min (omega) and 1e-4/tb_min^2 (alpha).
-#include <gtest/gtest.h>
-
-#include <cstdio>
-#include <random>
-#include <vector>
-
-#include "trajectory_checks.hpp"
+// Seeded random property tests of the parabolic profile: 10,000 random trajectories in double
+// and 1,000 in float (trajectory_random.hpp), each put through every check of
+// trajectory_checks.hpp with one random point per piece for the numeric derivatives. Float
+// tolerances (Tolerances<float>): |q| within 1e-6, continuity checked over 2.5e-4 s steps with
+// 2e-5 slack, derivatives within 2e-2 relative beyond a round-off floor of 1e-4/tb_min
+// (omega), 1e-4/tb_min^2 (alpha) and 1e-4/tb_min^3 (angular jerk).
+#include "trajectory_random.hpp"
 
 namespace spb::test {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-
-template <class Scalar>
-Eigen::Quaternion<Scalar> random_step(std::mt19937& rng, const Eigen::Quaterniond& from, Eigen::Quaterniond& next) {
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  std::normal_distribution<double> normal(0.0, 1.0);
-  Eigen::Vector3d axis(normal(rng), normal(rng), normal(rng));
-  axis.normalize();
-  const double pick = unit(rng);
-  double angle;
-  if (pick < 0.08) {
-    angle = 0.0;  // repeated orientation
-  } else if (pick < 0.14) {
-    angle = 1e-12;
-  } else if (pick < 0.20) {
-    angle = kPi;  // exactly 180 degrees: 4-D angle pi/2
-  } else if (pick < 0.35) {
-    angle = 1e-3 * unit(rng);
-  } else {
-    angle = kPi * unit(rng);
-  }
-  next = Eigen::Quaterniond(Eigen::AngleAxisd(angle, axis)) * from;
-  if (unit(rng) < 0.3) next.coeffs() = -next.coeffs();  // q and -q neighbours
-  return next.cast<Scalar>();
-}
-
-template <int C, class Scalar>
-std::vector<Waypoint<Scalar>> random_waypoints(std::mt19937& rng) {
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  std::normal_distribution<double> normal(0.0, 1.0);
-  const double pick = unit(rng);
-  const int n = pick < 0.01 ? C : (pick < 0.1 ? 2 : 2 + int(unit(rng) * 10));
-  std::vector<double> t(static_cast<std::size_t>(n));
-  std::vector<double> d(static_cast<std::size_t>(n - 1));
-  t[0] = 10 * (unit(rng) - 0.5);
-  for (int i = 0; i + 1 < n; ++i) {
-    d[std::size_t(i)] = 0.1 + 2.0 * unit(rng);
-    t[std::size_t(i + 1)] = t[std::size_t(i)] + d[std::size_t(i)];
-  }
-  std::vector<Waypoint<Scalar>> w(static_cast<std::size_t>(n));
-  Eigen::Quaterniond q = Eigen::Quaterniond::UnitRandom();
-  Eigen::Vector3d x(normal(rng), normal(rng), normal(rng));
-  for (int i = 0; i < n; ++i) {
-    const auto ui = std::size_t(i);
-    double room;
-    if (i == 0) {
-      room = d[0] / 2;
-    } else if (i == n - 1) {
-      room = d[ui - 1] / 2;
-    } else {
-      room = std::min(d[ui - 1], d[ui]) / 2;
-      if (i == 1) room = std::min(room, d[0] / 2);
-      if (i == n - 2) room = std::min(room, d[ui] / 2);
-    }
-    const double share = unit(rng) < 0.1 ? 0.999 : 0.02 + 0.97 * unit(rng);
-    w[ui].t = Scalar(t[ui]);
-    w[ui].tb = Scalar(share * (i == 0 || i == n - 1 ? room : 2 * room) * 0.999);
-    if (i > 0 && unit(rng) > 0.1) x += Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
-    w[ui].x = x.cast<Scalar>();
-    Eigen::Quaterniond next = q;
-    w[ui].q = i == 0 ? q.cast<Scalar>() : random_step<Scalar>(rng, q, next);
-    q = next;
-  }
-  return w;
-}
-
-template <int C, class Scalar>
-void run(int trajectories, unsigned seed, const char* label) {
-  std::mt19937 rng(seed);
-  TrajectoryStats stats;
-  if (std::is_same_v<Scalar, float>) stats.step_label = "2.5e-4 s";
-  Trajectory<C, Scalar> tr;
-  for (int k = 0; k < trajectories; ++k) {
-    const std::vector<Waypoint<Scalar>> w = random_waypoints<C, Scalar>(rng);
-    const Status status = tr.generate(w);
-    ASSERT_TRUE(status.ok()) << "trajectory " << k << ": " << to_string(status.error()) << " at " << status.index();
-    check_trajectory(tr, rng, stats);
-    if (::testing::Test::HasFailure()) {
-      std::printf("first failing trajectory: %d (seed %u)\n", k, seed);
-      break;
-    }
-  }
-  stats.print(label);
-}
-
 TEST(TrajectoryProperty, TenThousandRandomTrajectoriesDouble) {
-  run<kDefaultTrajectoryCapacity, double>(10000, 20261214u, "double, 10000 trajectories");
+  run_random_trajectories<kDefaultTrajectoryCapacity, double>(10000, 20261214u, "double, 10000 trajectories");
 }
 
 TEST(TrajectoryProperty, ThousandRandomTrajectoriesFloat) {
-  run<kDefaultTrajectoryCapacity, float>(1000, 4242u, "float, 1000 trajectories");
+  run_random_trajectories<kDefaultTrajectoryCapacity, float>(1000, 4242u, "float, 1000 trajectories");
 }
 
 }  // namespace

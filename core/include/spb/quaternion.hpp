@@ -180,6 +180,10 @@ struct SlerpWeight {
   Scalar f_uu{};  ///< d2 f / d u2
   Scalar f_ul{};  ///< d2 f / d u d lambda
   Scalar f_ll{};  ///< d2 f / d lambda2
+  Scalar f_uuu{};  ///< d3 f / d u3
+  Scalar f_uul{};  ///< d3 f / d u2 d lambda
+  Scalar f_ull{};  ///< d3 f / d u d lambda2
+  Scalar f_lll{};  ///< d3 f / d lambda3
 };
 
 /// The two weights of slerp(q1, q2; u) = a q1 + b q2 (eq. 1): a = f(1 - u), b = f(u). The u
@@ -215,10 +219,11 @@ inline SlerpWeights<Scalar> slerp_weights_series_terms(Scalar u, Scalar lambda, 
   // at once: b = f(u), a = f(v) with v = 1 - u (so d/du of a is -d/dv).
   const Scalar v = Scalar(1) - u;
   SlerpWeights<Scalar> w;
-  Scalar pb = u, dpb = Scalar(1), ddpb = Scalar(0);
-  Scalar pa = v, dpa = Scalar(1), ddpa = Scalar(0);
+  Scalar pb = u, dpb = Scalar(1), ddpb = Scalar(0), dddpb = Scalar(0);
+  Scalar pa = v, dpa = Scalar(1), ddpa = Scalar(0), dddpa = Scalar(0);
   Scalar pow_k = Scalar(1);
   Scalar pow_k1 = Scalar(0);
+  Scalar pow_k2 = Scalar(0);
   w.b.f = pb;
   w.a.f = pa;
   if constexpr (kOrder >= 1) {
@@ -232,6 +237,10 @@ inline SlerpWeights<Scalar> slerp_weights_series_terms(Scalar u, Scalar lambda, 
     const Scalar rb = (k_sq - u * u) * inv;
     const Scalar ra = (k_sq - v * v) * inv;
     const Scalar ddr = Scalar(-2) * inv;
+    if constexpr (kOrder >= 3) {
+      dddpb = dddpb * rb + Scalar(3) * ddpb * (u * ddr) + Scalar(3) * dpb * ddr;
+      dddpa = dddpa * ra + Scalar(3) * ddpa * (v * ddr) + Scalar(3) * dpa * ddr;
+    }
     if constexpr (kOrder >= 2) {
       ddpb = ddpb * rb + Scalar(2) * dpb * (u * ddr) + pb * ddr;
       ddpa = ddpa * ra + Scalar(2) * dpa * (v * ddr) + pa * ddr;
@@ -242,7 +251,8 @@ inline SlerpWeights<Scalar> slerp_weights_series_terms(Scalar u, Scalar lambda, 
     }
     pb *= rb;
     pa *= ra;
-    const Scalar pow_k2 = pow_k1;
+    const Scalar pow_k3 = pow_k2;
+    pow_k2 = pow_k1;
     pow_k1 = pow_k;
     pow_k *= lambda;
     w.b.f += pb * pow_k;
@@ -262,16 +272,30 @@ inline SlerpWeights<Scalar> slerp_weights_series_terms(Scalar u, Scalar lambda, 
       w.b.f_ll += kk1 * pb;
       w.a.f_ll += kk1 * pa;
     }
+    if constexpr (kOrder >= 3) {
+      w.b.f_uuu += dddpb * pow_k;
+      w.a.f_uuu += dddpa * pow_k;
+      w.b.f_uul += ks * ddpb * pow_k1;
+      w.a.f_uul += ks * ddpa * pow_k1;
+      const Scalar kk1 = ks * (ks - Scalar(1)) * pow_k2;
+      w.b.f_ull += kk1 * dpb;
+      w.a.f_ull += kk1 * dpa;
+      const Scalar kk2 = ks * (ks - Scalar(1)) * (ks - Scalar(2)) * pow_k3;
+      w.b.f_lll += kk2 * pb;
+      w.a.f_lll += kk2 * pa;
+    }
   }
   w.a.f_u = -w.a.f_u;
   w.a.f_ul = -w.a.f_ul;
+  w.a.f_uuu = -w.a.f_uuu;
+  w.a.f_ull = -w.a.f_ull;
   return w;
 }
 
 }  // namespace detail
 
 /// Slerp weights by power series in lambda with kSlerpSeriesTerms terms; full precision for
-/// lambda <= 4e-2 (double). kOrder 0: values, 1: + first partials, 2: + second partials.
+/// lambda <= 4e-2 (double). kOrder 0: values, 1: + first partials, 2: + second, 3: + third.
 /// Real-time safe.
 template <int kOrder, class Scalar>
 [[nodiscard]] inline SlerpWeights<Scalar> slerp_weights_series(Scalar u, Scalar lambda) noexcept {
@@ -312,13 +336,39 @@ template <int kOrder, class Scalar>
       w.b.f_ul = ((cu - u * theta * su) * s - theta * cu * c) * inv_s3;
       w.a.f_ll = (sv * s * s * (Scalar(1) - v * v) - Scalar(3) * c * n_a) * inv_s5;
       w.b.f_ll = (su * s * s * (Scalar(1) - u * u) - Scalar(3) * c * n_b) * inv_s5;
+      if constexpr (kOrder >= 3) {
+        // Third partials of F(x, theta) = sin(x theta)/sin(theta) (x = u for b, 1 - u for a)
+        // by Leibniz in theta, then the chain rule to lambda with theta' = 1/s,
+        // theta'' = -c/s^3, theta''' = (1 + 2c^2)/s^5.
+        const Scalar k1 = -c * inv_s * inv_s;
+        const Scalar k2 = (Scalar(1) + c * c) * inv_s3;
+        const Scalar k3 = -c * (Scalar(5) + c * c) * inv_s3 * inv_s;
+        const Scalar t1 = inv_s;
+        const Scalar t2 = k1 * inv_s;
+        const Scalar t3 = (Scalar(1) + Scalar(2) * c * c) * inv_s5;
+        const auto third = [&](Scalar x, Scalar sx, Scalar cx, SlerpWeight<Scalar>& f, Scalar sign) {
+          const Scalar f_t = x * cx * inv_s + sx * k1;
+          const Scalar f_tt = -x * x * sx * inv_s + Scalar(2) * x * cx * k1 + sx * k2;
+          const Scalar f_ttt = -x * x * x * cx * inv_s - Scalar(3) * x * x * sx * k1 + Scalar(3) * x * cx * k2 + sx * k3;
+          const Scalar s_xt = cx - x * theta * sx;
+          const Scalar f_xt = s_xt * inv_s + theta * cx * k1;
+          const Scalar f_xtt = (Scalar(-2) * x * sx - x * x * theta * cx) * inv_s + Scalar(2) * s_xt * k1 + theta * cx * k2;
+          const Scalar f_xxt = (Scalar(-2) * theta * sx - x * theta_sq * cx) * inv_s - theta_sq * sx * k1;
+          f.f_uuu = -sign * theta_sq * theta * cx * inv_s;
+          f.f_uul = f_xxt * t1;
+          f.f_ull = sign * (f_xtt * t1 * t1 + f_xt * t2);
+          f.f_lll = f_ttt * t1 * t1 * t1 + Scalar(3) * f_tt * t1 * t2 + f_t * t3;
+        };
+        third(u, su, cu, w.b, Scalar(1));
+        third(v, sv, cv, w.a, Scalar(-1));
+      }
     }
   }
   return w;
 }
 
 /// Slerp weights a = sin((1-u) theta)/sin theta, b = sin(u theta)/sin theta as functions of
-/// u in [0, 1] and lambda = 1 - cos(theta) in [0, 2), with partials up to kOrder (0, 1, 2).
+/// u in [0, 1] and lambda = 1 - cos(theta) in [0, 2), with partials up to kOrder (0 to 3).
 /// Smooth and exact through lambda = 0. Real-time safe.
 template <int kOrder, class Scalar>
 [[nodiscard]] inline SlerpWeights<Scalar> slerp_weights(Scalar u, Scalar lambda) noexcept {

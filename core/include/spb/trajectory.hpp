@@ -58,6 +58,8 @@ struct Sample {
   Eigen::Matrix<Scalar, 3, 1> omega;  ///< angular velocity, world frame (rad/s)
   Eigen::Matrix<Scalar, 3, 1> a;      ///< linear acceleration (m/s^2)
   Eigen::Matrix<Scalar, 3, 1> alpha;  ///< angular acceleration d(omega)/dt, world (rad/s^2)
+  Eigen::Matrix<Scalar, 3, 1> jerk;   ///< linear jerk da/dt (m/s^3)
+  Eigen::Matrix<Scalar, 3, 1> angular_jerk;  ///< angular jerk d(alpha)/dt, world (rad/s^3)
   Region region;
   std::int32_t index;  ///< user waypoint index (0..n-1) the region belongs to
 };
@@ -66,7 +68,14 @@ struct Sample {
 enum class Eval : std::uint8_t {
   Pose,          ///< x, q, region, index
   Velocity,      ///< + v, omega
-  Acceleration,  ///< + a, alpha (everything)
+  Acceleration,  ///< + a, alpha
+  Jerk,          ///< + jerk, angular_jerk (everything)
+};
+
+/// Shape of the interpolation parameters inside each blend window, chosen at generation.
+enum class BlendProfile : std::uint8_t {
+  Parabolic,  ///< the paper's: constant second derivatives (eqs. 12-17, 29-30); acceleration steps, C1
+  C2,         ///< cubic velocity ramps and a quintic u_j (docs/c2-blends.md); acceleration continuous
 };
 
 /// Remembers the current piece so that time marching forward costs O(1) per sample.
@@ -98,9 +107,13 @@ class Trajectory {
   /// overlap: [t0, t0+tb0] for the first waypoint, [tn-tbn, tn] for the last,
   /// [tk - tbk/2, tk + tbk/2] otherwise; exact touch is allowed). Checks run waypoint by
   /// waypoint in that order, so the lowest offending index is reported. Signs of consecutive
-  /// quaternions are aligned (q_(k-1).q_k >= 0). On error the trajectory is left empty.
+  /// quaternions are aligned (q_(k-1).q_k >= 0). The profile shapes every blend window (the
+  /// linear regions are the same for both). On error the trajectory is left empty.
   /// O(n), no heap, real-time safe.
-  Status generate(std::span<const Waypoint<Scalar>> waypoints) noexcept;
+  Status generate(std::span<const Waypoint<Scalar>> waypoints,
+                  BlendProfile profile = BlendProfile::Parabolic) noexcept;
+  /// Blend profile of the last successful generate() (Parabolic when empty).
+  [[nodiscard]] BlendProfile profile() const noexcept { return profile_; }
   /// Number of user waypoints (0 when empty).
   [[nodiscard]] int size() const noexcept { return count_; }
   /// Time of the first waypoint (s); 0 when empty.
@@ -117,8 +130,9 @@ class Trajectory {
   /// from waypoint (p-1)/2. Piece p ends where piece p+1 starts; the last ends at end_time().
   [[nodiscard]] Scalar piece_start(int p) const noexcept { return piece_start_[index(p)]; }
 
-  /// Random access, O(log n). Real-time safe. Precondition: size() >= 2 (otherwise the
-  /// identity at rest, Region::Hold, index -1). t before t0, after tn or NaN: held end pose.
+  /// Random access, O(log n), every field (Eval::Jerk). Real-time safe. Precondition:
+  /// size() >= 2 (otherwise the identity at rest, Region::Hold, index -1). t before t0, after
+  /// tn or NaN: held end pose. Jerk is the one-sided value where acceleration steps.
   [[nodiscard]] Sample<Scalar> sample(Scalar t) const noexcept;
   /// Forward marching, O(1) amortised; going back in time falls back to a binary search.
   /// Real-time safe.
@@ -154,6 +168,16 @@ class Trajectory {
     Scalar c_in{};            // 1 / (2 tb t_ij): 1 - u_ij = c_in (tb - dt)^2
     Scalar c_out{};           // 1 / (2 tb t_jk): u_jk = c_out dt^2
     Scalar u_accel{};         // u_j'' = 4 / tb^2 (eq. 29)
+    Scalar inv_tb{};          // 1 / tb
+    Scalar rate_in{};         // 1 / t_ij: u_ij' before the blend
+    Scalar rate_out{};        // 1 / t_jk: u_jk' after the blend
+  };
+  // Time derivatives 0..3 of one interpolation parameter at one instant.
+  struct Ramp {
+    Scalar f{};
+    Scalar d{};
+    Scalar dd{};
+    Scalar ddd{};
   };
 
   [[nodiscard]] static std::size_t index(int i) noexcept { return static_cast<std::size_t>(i); }
@@ -166,9 +190,13 @@ class Trajectory {
   template <Eval kLevel>
   void evaluate_blend(Scalar t, int knot, Sample<Scalar>& s) const noexcept;
   [[nodiscard]] Sample<Scalar> hold(std::size_t i) const noexcept;
-  void clear() noexcept { count_ = 0; }
+  void clear() noexcept {
+    count_ = 0;
+    profile_ = BlendProfile::Parabolic;
+  }
 
   int count_ = 0;
+  BlendProfile profile_ = BlendProfile::Parabolic;
   std::array<Waypoint<Scalar>, kCapacity> waypoints_{};
   std::array<Scalar, kMaxKnots> knot_time_{};
   std::array<Quaternion, kMaxKnots> knot_q_{};
@@ -208,13 +236,14 @@ template <class Scalar>
                                                 const Eigen::Quaternion<Scalar>& q, Region region,
                                                 std::int32_t index) noexcept {
   const Eigen::Matrix<Scalar, 3, 1> zero = Eigen::Matrix<Scalar, 3, 1>::Zero();
-  return Sample<Scalar>{x, q, zero, zero, zero, zero, region, index};
+  return Sample<Scalar>{x, q, zero, zero, zero, zero, zero, zero, region, index};
 }
 
 }  // namespace detail
 
 template <int Capacity, class Scalar>
-Status Trajectory<Capacity, Scalar>::generate(std::span<const Waypoint<Scalar>> input) noexcept {
+Status Trajectory<Capacity, Scalar>::generate(std::span<const Waypoint<Scalar>> input,
+                                              BlendProfile profile) noexcept {
   clear();
   if (input.size() < 2) return Status(Error::TooFewWaypoints, -1);
   if (input.size() > static_cast<std::size_t>(Capacity)) return Status(Error::CapacityExceeded, Capacity);
@@ -302,11 +331,15 @@ Status Trajectory<Capacity, Scalar>::generate(std::span<const Waypoint<Scalar>> 
     b.c_in = Scalar(1) / (Scalar(2) * w.tb * t_in);
     b.c_out = Scalar(1) / (Scalar(2) * w.tb * t_out);
     b.u_accel = Scalar(4) / (w.tb * w.tb);
+    b.inv_tb = Scalar(1) / w.tb;
+    b.rate_in = Scalar(1) / t_in;
+    b.rate_out = Scalar(1) / t_out;
     b.accel = (out.velocity - in.velocity) / w.tb;
     b.end = blend_end(j - 1);
     b.x_start = knot_x_[index(j)] - b.half_tb * in.velocity;
     b.x_end = knot_x_[index(j)] + b.half_tb * out.velocity;
-    const bool finite = detail::all_finite<Scalar>(b.c_in, b.c_out, b.u_accel, b.accel, b.x_start, b.x_end);
+    const bool finite = detail::all_finite<Scalar>(b.c_in, b.c_out, b.u_accel, b.inv_tb, b.rate_in, b.rate_out,
+                                                   b.accel, b.x_start, b.x_end);
     if (!finite) {
       clear();
       return Status(Error::NonFinite, j - 1);
@@ -315,6 +348,7 @@ Status Trajectory<Capacity, Scalar>::generate(std::span<const Waypoint<Scalar>> 
     if (j < n) piece_start_[index(2 * j - 1)] = b.end;
   }
   count_ = n;
+  profile_ = profile;
   return Status();
 }
 
@@ -336,12 +370,12 @@ Sample<Scalar> Trajectory<Capacity, Scalar>::sample(Scalar t) const noexcept {
   if (count_ < 2) return detail::rest_sample(Vector3::Zero().eval(), Quaternion::Identity(), Region::Hold, -1);
   if (!(t >= start_time())) return hold(0);
   if (t > end_time()) return hold(last());
-  return evaluate_piece<Eval::Acceleration>(t, find_piece(t));
+  return evaluate_piece<Eval::Jerk>(t, find_piece(t));
 }
 
 template <int Capacity, class Scalar>
 Sample<Scalar> Trajectory<Capacity, Scalar>::sample(Scalar t, TrajectoryCursor& cursor) const noexcept {
-  return evaluate<Eval::Acceleration>(t, cursor);
+  return evaluate<Eval::Jerk>(t, cursor);
 }
 
 template <int Capacity, class Scalar>
@@ -405,7 +439,7 @@ void Trajectory<Capacity, Scalar>::evaluate_linear(Scalar t, int segment, Sample
 template <int Capacity, class Scalar>
 template <Eval kLevel>
 void Trajectory<Capacity, Scalar>::evaluate_blend(Scalar t, int knot, Sample<Scalar>& s) const noexcept {
-  constexpr int kOrder = kLevel == Eval::Pose ? 0 : (kLevel == Eval::Velocity ? 1 : 2);
+  constexpr int kOrder = kLevel == Eval::Pose ? 0 : (kLevel == Eval::Velocity ? 1 : (kLevel == Eval::Acceleration ? 2 : 3));
   const Blend& b = blends_[index(knot - 1)];
   const Segment& in = segments_[index(knot - 1)];
   const Segment& out = segments_[index(knot)];
@@ -414,14 +448,64 @@ void Trajectory<Capacity, Scalar>::evaluate_blend(Scalar t, int knot, Sample<Sca
   const Scalar r = b.end - t;
   const bool first_half = dt <= b.half_tb;
 
+  // beta = 1 - u_ij, gamma = u_jk, u = u_j and their time derivatives; the translation
+  // x, v, a and jerk. The linear regions fix every value at the window ends.
+  Ramp beta;
+  Ramp gamma;
+  Ramp u;
+  Vector3 jerk = Vector3::Zero();
+  if (profile_ == BlendProfile::Parabolic) {
+    // 1 - u_ij = c_in r^2, u_jk = c_out dt^2 (eqs. 14, 17); u_j with constant |u_j''| = 4 / tb^2,
+    // switching sign at the blend middle (eqs. 29-30); the translation's classic parabola.
+    beta = {b.c_in * r * r, Scalar(-2) * b.c_in * r, Scalar(2) * b.c_in, Scalar(0)};
+    gamma = {b.c_out * dt * dt, Scalar(2) * b.c_out * dt, Scalar(2) * b.c_out, Scalar(0)};
+    if (first_half) {
+      u = {Scalar(0.5) * b.u_accel * dt * dt, b.u_accel * dt, b.u_accel, Scalar(0)};
+      s.x = b.x_start + dt * (in.velocity + Scalar(0.5) * dt * b.accel);
+    } else {
+      u = {Scalar(1) - Scalar(0.5) * b.u_accel * r * r, b.u_accel * r, -b.u_accel, Scalar(0)};
+      s.x = b.x_end - r * (out.velocity - Scalar(0.5) * r * b.accel);
+    }
+    if constexpr (kOrder >= 1) s.v = first_half ? Vector3(in.velocity + dt * b.accel) : Vector3(out.velocity - r * b.accel);
+    if constexpr (kOrder >= 2) s.a = b.accel;
+  } else {
+    // Velocity ramps S(y) = 3y^2 - 2y^3 (S' = 6y(1 - y) vanishes at both ends) with integral
+    // G(y) = y^3 - y^4/2: 1 - u_ij = (tb/t_ij) G(r/tb), u_jk = (tb/t_jk) G(dt/tb) and
+    // v = v_ij + (v_jk - v_ij) S(dt/tb); u_j = 6y^5 - 15y^4 + 10y^3, whose first two
+    // derivatives vanish at both ends. Each half is written from its own end (y = dt/tb or
+    // r/tb), as the parabolic profile is: S' and u_j' are symmetric, S'' and u_j'' change sign.
+    const Scalar sigma = dt * b.inv_tb;
+    const Scalar rho = r * b.inv_tb;
+    const auto ramp = [&](Scalar y, Scalar rate, Scalar sign) {
+      return Ramp{b.tb * rate * y * y * y * (Scalar(1) - Scalar(0.5) * y),
+                  sign * rate * y * y * (Scalar(3) - Scalar(2) * y), rate * b.inv_tb * Scalar(6) * y * (Scalar(1) - y),
+                  sign * rate * b.inv_tb * b.inv_tb * (Scalar(6) - Scalar(12) * y)};
+    };
+    beta = ramp(rho, b.rate_in, Scalar(-1));
+    gamma = ramp(sigma, b.rate_out, Scalar(1));
+    const Scalar y = first_half ? sigma : rho;
+    const Scalar sign = first_half ? Scalar(1) : Scalar(-1);
+    const Scalar y2 = y * y;
+    const Scalar y_m = Scalar(1) - y;
+    const Scalar quintic = y2 * y * (Scalar(10) + y * (Scalar(-15) + Scalar(6) * y));
+    u = {first_half ? quintic : Scalar(1) - quintic, Scalar(30) * y2 * y_m * y_m * b.inv_tb,
+         sign * Scalar(60) * y * y_m * (Scalar(1) - Scalar(2) * y) * b.inv_tb * b.inv_tb,
+         Scalar(60) * (Scalar(1) - Scalar(6) * y + Scalar(6) * y2) * b.inv_tb * b.inv_tb * b.inv_tb};
+    const Scalar g = b.tb * b.tb * y2 * y * (Scalar(1) - Scalar(0.5) * y);
+    s.x = first_half ? Vector3(b.x_start + dt * in.velocity + g * b.accel)
+                     : Vector3(b.x_end - r * out.velocity + g * b.accel);
+    if constexpr (kOrder >= 1) {
+      const Scalar ramp_v = b.tb * y2 * (Scalar(3) - Scalar(2) * y);
+      s.v = first_half ? Vector3(in.velocity + ramp_v * b.accel) : Vector3(out.velocity - ramp_v * b.accel);
+    }
+    if constexpr (kOrder >= 2) s.a = (Scalar(6) * y * y_m) * b.accel;
+    if constexpr (kOrder >= 3) jerk = (sign * b.inv_tb * (Scalar(6) - Scalar(12) * y)) * b.accel;
+  }
+
   // q_ij = slerp(q_i, q_j; u_ij) = exp(-(1 - u_ij) theta_ij n_ij) q_j and
-  // q_jk = exp(u_jk theta_jk n_jk) q_j (eqs. 14, 17-19), with 1 - u_ij = c_in r^2, u_jk = c_out dt^2.
-  const Scalar beta = b.c_in * r * r;
-  const Scalar gamma = b.c_out * dt * dt;
-  const Scalar phi1 = beta * in.theta;
-  const Scalar phi2 = gamma * out.theta;
-  const SinCos<Scalar> sc1 = sin_cos(phi1);
-  const SinCos<Scalar> sc2 = sin_cos(phi2);
+  // q_jk = exp(u_jk theta_jk n_jk) q_j (eqs. 18-19).
+  const SinCos<Scalar> sc1 = sin_cos(beta.f * in.theta);
+  const SinCos<Scalar> sc2 = sin_cos(gamma.f * out.theta);
   const Scalar c1 = sc1.cos;
   const Scalar s1 = sc1.sin;
   const Scalar c2 = sc2.cos;
@@ -430,59 +514,57 @@ void Trajectory<Capacity, Scalar>::evaluate_blend(Scalar t, int knot, Sample<Sca
   const Vector4 q1 = c1 * qj - s1 * in.turn_end;
   const Vector4 q2 = c2 * qj + s2 * out.turn_start;
 
-  // u_j with constant |u_j''| = 4 / tb^2, switching sign at the blend middle (eqs. 29-30).
-  Scalar u;
-  Scalar u_d;
-  Scalar u_dd;
-  if (first_half) {
-    u = Scalar(0.5) * b.u_accel * dt * dt;
-    u_d = b.u_accel * dt;
-    u_dd = b.u_accel;
-  } else {
-    u = Scalar(1) - Scalar(0.5) * b.u_accel * r * r;
-    u_d = b.u_accel * r;
-    u_dd = -b.u_accel;
-  }
-
   const Vector4 d = q1 - q2;
   const Scalar lambda = Scalar(0.5) * d.squaredNorm();
-  const SlerpWeights<Scalar> w = slerp_weights<kOrder>(u, lambda);
+  const SlerpWeights<Scalar> w = slerp_weights<kOrder>(u.f, lambda);
   s.q.coeffs() = w.a.f * q1 + w.b.f * q2;
-  if (first_half) {
-    s.x = b.x_start + dt * (in.velocity + Scalar(0.5) * dt * b.accel);
-  } else {
-    s.x = b.x_end - r * (out.velocity - Scalar(0.5) * r * b.accel);
-  }
   if constexpr (kLevel == Eval::Pose) return;
 
   // n_ij (x) q_ij and n_jk (x) q_jk (n (x) n = -1); q_ij' = -(1 - u_ij)' theta_ij n_ij (x) q_ij.
   const Vector4 n1q1 = c1 * in.turn_end + s1 * qj;
   const Vector4 n2q2 = c2 * out.turn_start - s2 * qj;
-  const Scalar beta_d = Scalar(-2) * b.c_in * r;
-  const Scalar gamma_d = Scalar(2) * b.c_out * dt;
-  const Vector4 q1_d = (-beta_d * in.theta) * n1q1;
-  const Vector4 q2_d = (gamma_d * out.theta) * n2q2;
+  const Vector4 q1_d = (-beta.d * in.theta) * n1q1;
+  const Vector4 q2_d = (gamma.d * out.theta) * n2q2;
   const Vector4 d_d = q1_d - q2_d;
   const Scalar lambda_d = d.dot(d_d);
-  const Scalar a_d = w.a.f_u * u_d + w.a.f_l * lambda_d;
-  const Scalar b_d = w.b.f_u * u_d + w.b.f_l * lambda_d;
+  const Scalar a_d = w.a.f_u * u.d + w.a.f_l * lambda_d;
+  const Scalar b_d = w.b.f_u * u.d + w.b.f_l * lambda_d;
   const Quaternion q_d(w.a.f * q1_d + w.b.f * q2_d + a_d * q1 + b_d * q2);
   s.omega = angular_velocity(s.q, q_d);
-  s.v = first_half ? Vector3(in.velocity + dt * b.accel) : Vector3(out.velocity - r * b.accel);
   if constexpr (kLevel == Eval::Velocity) return;
 
-  const Scalar beta_dd = Scalar(2) * b.c_in;
-  const Scalar gamma_dd = Scalar(2) * b.c_out;
-  const Vector4 q1_dd = (-beta_dd * in.theta) * n1q1 - (beta_d * beta_d * in.theta_sq) * q1;
-  const Vector4 q2_dd = (gamma_dd * out.theta) * n2q2 - (gamma_d * gamma_d * out.theta_sq) * q2;
-  const Scalar lambda_dd = d_d.squaredNorm() + d.dot(q1_dd - q2_dd);
-  const Scalar a_dd = w.a.f_uu * u_d * u_d + Scalar(2) * w.a.f_ul * u_d * lambda_d + w.a.f_ll * lambda_d * lambda_d +
-                      w.a.f_u * u_dd + w.a.f_l * lambda_dd;
-  const Scalar b_dd = w.b.f_uu * u_d * u_d + Scalar(2) * w.b.f_ul * u_d * lambda_d + w.b.f_ll * lambda_d * lambda_d +
-                      w.b.f_u * u_dd + w.b.f_l * lambda_dd;
+  const Vector4 q1_dd = (-beta.dd * in.theta) * n1q1 - (beta.d * beta.d * in.theta_sq) * q1;
+  const Vector4 q2_dd = (gamma.dd * out.theta) * n2q2 - (gamma.d * gamma.d * out.theta_sq) * q2;
+  const Vector4 d_dd = q1_dd - q2_dd;
+  const Scalar lambda_dd = d_d.squaredNorm() + d.dot(d_dd);
+  const Scalar a_dd = w.a.f_uu * u.d * u.d + Scalar(2) * w.a.f_ul * u.d * lambda_d + w.a.f_ll * lambda_d * lambda_d +
+                      w.a.f_u * u.dd + w.a.f_l * lambda_dd;
+  const Scalar b_dd = w.b.f_uu * u.d * u.d + Scalar(2) * w.b.f_ul * u.d * lambda_d + w.b.f_ll * lambda_d * lambda_d +
+                      w.b.f_u * u.dd + w.b.f_l * lambda_dd;
   const Quaternion q_dd(w.a.f * q1_dd + w.b.f * q2_dd + Scalar(2) * (a_d * q1_d + b_d * q2_d) + a_dd * q1 + b_dd * q2);
   s.alpha = angular_acceleration(s.q, q_dd);
-  s.a = b.accel;
+  if constexpr (kLevel == Eval::Acceleration) return;
+
+  // With phi = (1 - u_ij) theta_ij: q_ij''' = (phi'^3 - phi''') n_ij (x) q_ij - 3 phi' phi'' q_ij,
+  // q_jk''' likewise with the turn reversed; the third derivative of a q_ij + b q_jk; and
+  // angular jerk = vec(2 q''' (x) q* + 2 q'' (x) q'*) (the other terms of the product rule are real).
+  const Scalar p1 = beta.d * in.theta;
+  const Scalar p2 = gamma.d * out.theta;
+  const Vector4 q1_ddd = (p1 * p1 * p1 - beta.ddd * in.theta) * n1q1 - (Scalar(3) * p1 * beta.dd * in.theta) * q1;
+  const Vector4 q2_ddd = (gamma.ddd * out.theta - p2 * p2 * p2) * n2q2 - (Scalar(3) * p2 * gamma.dd * out.theta) * q2;
+  const Scalar lambda_ddd = Scalar(3) * d_d.dot(d_dd) + d.dot(q1_ddd - q2_ddd);
+  const auto third = [&](const SlerpWeight<Scalar>& f) {
+    return f.f_uuu * u.d * u.d * u.d + Scalar(3) * f.f_uul * u.d * u.d * lambda_d +
+           Scalar(3) * f.f_ull * u.d * lambda_d * lambda_d + f.f_lll * lambda_d * lambda_d * lambda_d +
+           Scalar(3) * f.f_uu * u.d * u.dd + Scalar(3) * f.f_ul * (u.dd * lambda_d + u.d * lambda_dd) +
+           Scalar(3) * f.f_ll * lambda_d * lambda_dd + f.f_u * u.ddd + f.f_l * lambda_ddd;
+  };
+  const Scalar a_ddd = third(w.a);
+  const Scalar b_ddd = third(w.b);
+  const Quaternion q_ddd(w.a.f * q1_ddd + w.b.f * q2_ddd + Scalar(3) * (a_d * q1_dd + b_d * q2_dd) +
+                         Scalar(3) * (a_dd * q1_d + b_dd * q2_d) + a_ddd * q1 + b_ddd * q2);
+  s.angular_jerk = Scalar(2) * (vec_multiply_conjugate(q_ddd, s.q) + vec_multiply_conjugate(q_dd, q_d));
+  s.jerk = jerk;
 }
 
 extern template class Trajectory<kDefaultTrajectoryCapacity, double>;
@@ -493,11 +575,15 @@ extern template Sample<double> Trajectory<kDefaultTrajectoryCapacity, double>::e
     double, TrajectoryCursor&) const noexcept;
 extern template Sample<double> Trajectory<kDefaultTrajectoryCapacity, double>::evaluate<Eval::Acceleration>(
     double, TrajectoryCursor&) const noexcept;
+extern template Sample<double> Trajectory<kDefaultTrajectoryCapacity, double>::evaluate<Eval::Jerk>(
+    double, TrajectoryCursor&) const noexcept;
 extern template Sample<float> Trajectory<kDefaultTrajectoryCapacity, float>::evaluate<Eval::Pose>(
     float, TrajectoryCursor&) const noexcept;
 extern template Sample<float> Trajectory<kDefaultTrajectoryCapacity, float>::evaluate<Eval::Velocity>(
     float, TrajectoryCursor&) const noexcept;
 extern template Sample<float> Trajectory<kDefaultTrajectoryCapacity, float>::evaluate<Eval::Acceleration>(
+    float, TrajectoryCursor&) const noexcept;
+extern template Sample<float> Trajectory<kDefaultTrajectoryCapacity, float>::evaluate<Eval::Jerk>(
     float, TrajectoryCursor&) const noexcept;
 
 }  // namespace spb
