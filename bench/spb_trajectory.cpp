@@ -1,6 +1,7 @@
 // spb trajectory rows: per-cycle evaluation of Trajectory<64> (pose, pose + velocity, pose +
 // velocity + acceleration; in a linear region and in a blend, marching at 1 kHz with a cursor,
-// and random access) and generation against the number of waypoints, double and float.
+// and random access) and generation against the number of waypoints, double and float; the
+// C2 profile's rows next to the parabolic ones (their peer), and its jerk level.
 #include <cmath>
 #include <memory>
 #include <string>
@@ -24,7 +25,7 @@ enum class Where { Linear, Blend, Random };
 constexpr int kLinearPiece = 5;
 constexpr int kBlendPiece = 6;
 
-template <class Scalar, Eval kLevel, Where kWhere>
+template <class Scalar, Eval kLevel, Where kWhere, BlendProfile kProfile = BlendProfile::Parabolic>
 std::unique_ptr<Runner> make_eval() {
   struct State {
     Path<Scalar> path;
@@ -35,7 +36,7 @@ std::unique_ptr<Runner> make_eval() {
     std::size_t last = 0;
   };
   auto s = std::make_shared<State>();
-  (void)s->path.generate(waypoints_of<Scalar>(evaluation_path()));
+  (void)s->path.generate(waypoints_of<Scalar>(evaluation_path()), kProfile);
   std::vector<double> t;
   if constexpr (kWhere == Where::Random) {
     t = scattered(s->path.start_time(), s->path.end_time());
@@ -50,7 +51,8 @@ std::unique_ptr<Runner> make_eval() {
     s->last = s->i;
     s->i = s->i + 1 == s->t.size() ? 0 : s->i + 1;
     if constexpr (kWhere == Where::Random) {
-      return s->path.sample(s->t[s->last]);
+      TrajectoryCursor fresh{-1};  // no piece remembered: the binary search of sample(t)
+      return s->path.template evaluate<kLevel>(s->t[s->last], fresh);
     } else {
       if (s->last == 0) s->cursor = s->first;
       return s->path.template evaluate<kLevel>(s->t[s->last], s->cursor);
@@ -73,9 +75,11 @@ std::unique_ptr<Runner> make_eval() {
       return std::string("pose differs from sample()");
     if (kLevel != Eval::Pose && ((r.v - full.v).norm() > tol || (r.omega - full.omega).norm() > tol))
       return std::string("velocity differs from sample()");
-    if (kLevel == Eval::Acceleration &&
+    if ((kLevel == Eval::Acceleration || kLevel == Eval::Jerk) &&
         ((r.a - full.a).norm() > tol || (r.alpha - full.alpha).norm() > tol))
       return std::string("acceleration differs from sample()");
+    if (kLevel == Eval::Jerk && ((r.jerk - full.jerk).norm() > tol || (r.angular_jerk - full.angular_jerk).norm() > tol))
+      return std::string("jerk differs from sample()");
     return std::string();
   };
   return make_runner(eval, verify);
@@ -116,8 +120,23 @@ void add_spb_trajectory_cases(std::vector<Case>& cases) {
       make_eval<double, Acceleration, Linear>);
   row("spb.pva.blend.d", "spb pose+vel+acc, blend region, double", "kdl.pva.blend",
       make_eval<double, Acceleration, Blend>);
-  row("spb.pva.random.d", "spb pose+vel+acc, random access sample(t), whole path, double",
+  row("spb.pva.random.d", "spb pose+vel+acc, random access (binary search), whole path, double",
       "kdl.pva.random", make_eval<double, Acceleration, Random>);
+  constexpr BlendProfile kC2 = BlendProfile::C2;
+  row("spb.c2.pv.linear.d", "spb C2 profile pose+vel, linear region, double", "spb.pv.linear.d",
+      make_eval<double, Velocity, Linear, kC2>);
+  row("spb.c2.pv.blend.d", "spb C2 profile pose+vel, blend region, double", "spb.pv.blend.d",
+      make_eval<double, Velocity, Blend, kC2>);
+  row("spb.c2.pva.linear.d", "spb C2 profile pose+vel+acc, linear region, double", "spb.pva.linear.d",
+      make_eval<double, Acceleration, Linear, kC2>);
+  row("spb.c2.pva.blend.d", "spb C2 profile pose+vel+acc, blend region, double", "spb.pva.blend.d",
+      make_eval<double, Acceleration, Blend, kC2>);
+  row("spb.pvaj.blend.d", "spb pose+vel+acc+jerk, blend region, double", "spb.pva.blend.d",
+      make_eval<double, Jerk, Blend>);
+  row("spb.c2.pvaj.blend.d", "spb C2 profile pose+vel+acc+jerk, blend region, double", "spb.pvaj.blend.d",
+      make_eval<double, Jerk, Blend, kC2>);
+  row("spb.c2.pva.blend.f", "spb C2 profile pose+vel+acc, blend region, float", "spb.c2.pva.blend.d",
+      make_eval<float, Acceleration, Blend, kC2>);
   row("spb.pv.linear.f", "spb pose+vel, linear region, float", "spb.pv.linear.d",
       make_eval<float, Velocity, Linear>);
   row("spb.pv.blend.f", "spb pose+vel, blend region, float", "spb.pv.blend.d",

@@ -263,6 +263,129 @@ TEST(SphericalBlendBound, NeverBeatenByTheTrajectory) {
   }
 }
 
+struct JerkPeaks {
+  double speed = 0, accel = 0, jerk = 0, angular_speed = 0, angular_accel = 0, angular_jerk = 0;
+  double max() const { return std::max({speed, accel, jerk, angular_speed, angular_accel, angular_jerk}); }
+};
+
+// Ratios to the limits over [a, b] at `steps` + 1 instants (the last just inside b).
+JerkPeaks c2_peaks(const Traj& traj, const MotionLimits<double>& l, double a, double b, int steps) {
+  JerkPeaks p;
+  for (int k = 0; k <= steps; ++k) {
+    const double t = k == steps ? std::nextafter(b, a) : a + (b - a) * k / steps;
+    const Sample<double> s = traj.sample(t);
+    p.speed = std::max(p.speed, s.v.norm() / l.max_speed);
+    p.accel = std::max(p.accel, s.a.norm() / l.max_accel);
+    p.jerk = std::max(p.jerk, s.jerk.norm() / l.max_jerk);
+    p.angular_speed = std::max(p.angular_speed, s.omega.norm() / l.max_angular_speed);
+    p.angular_accel = std::max(p.angular_accel, s.alpha.norm() / l.max_angular_accel);
+    p.angular_jerk = std::max(p.angular_jerk, s.angular_jerk.norm() / l.max_angular_jerk);
+  }
+  return p;
+}
+
+// C2 timing with jerk limits: every limit holds on the sampled trajectory (257 instants per
+// blend, 5 per linear region), and the timing is tight segment by segment: on each stretch
+// from one blend centre to the next (its linear region and both blends) some limit is
+// reached to >= 0.95.
+TEST(TimeParameterization, C2WithJerkLimitsRespectsLimitsAndIsTightPerSegment) {
+  std::mt19937 rng(20261216);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  TimeParameterization<kCap, double> timing;
+  std::array<Waypoint<double>, kCap> timed{};
+  Traj traj;
+  const int kSets = cases(60);
+  double worst = 0, least_segment = 1e9;
+  int segments = 0, tight_segments = 0;
+  for (int set = 0; set < kSets; ++set) {
+    Problem p = random_problem(rng, 6);
+    auto log_uniform = [&](double lo, double hi) { return lo * std::pow(hi / lo, u(rng)); };
+    p.limits.max_jerk = log_uniform(0.5, 50.0);
+    p.limits.max_angular_jerk = log_uniform(1.0, 100.0);
+    const std::size_t n = p.waypoints.size();
+    ASSERT_TRUE(timing.compute(p.waypoints, p.limits, timed, BlendProfile::C2).ok()) << "set " << set;
+    ASSERT_TRUE(traj.generate(std::span<const Waypoint<double>>(timed.data(), n), BlendProfile::C2).ok());
+    const int pieces = traj.piece_count();
+    std::vector<JerkPeaks> piece_peaks;
+    for (int piece = 0; piece < pieces; ++piece) {
+      const double a = traj.piece_start(piece);
+      const double b = piece + 1 < pieces ? traj.piece_start(piece + 1) : traj.end_time();
+      piece_peaks.push_back(b > a ? c2_peaks(traj, p.limits, a, b, piece % 2 == 0 ? 256 : 4) : JerkPeaks{});
+      worst = std::max(worst, piece_peaks.back().max());
+      ASSERT_LE(piece_peaks.back().max(), 1 + kRoundOff) << "set " << set << " piece " << piece;
+    }
+    for (int seg = 1; seg < pieces; seg += 2) {
+      const double reached = std::max({piece_peaks[std::size_t(seg - 1)].max(), piece_peaks[std::size_t(seg)].max(),
+                                       piece_peaks[std::size_t(seg + 1)].max()});
+      ++segments;
+      if (reached >= 0.95) ++tight_segments;
+      least_segment = std::min(least_segment, reached);
+    }
+  }
+  std::printf("[timing C2] %d random sets with jerk limits: largest sampled value / limit = %.9f\n", kSets, worst);
+  std::printf("[timing C2] segments with some limit reached to >= 0.95: %d of %d (least %.3f)\n", tight_segments,
+              segments, least_segment);
+  EXPECT_EQ(tight_segments, segments);
+}
+
+// The dense-sample C2 bound against 513 samples of the real blend.
+TEST(C2BlendBound, NeverBeatenByTheTrajectory) {
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> g(0.0, 1.0);
+  const int kCases = cases(100);
+  double least = 1e9, most = 0;
+  for (int c = 0; c < kCases; ++c) {
+    const double tb = std::pow(10.0, -1.0 + 2.0 * u(rng));
+    const double total = 2.0 * std::pow(u(rng), 2.0);
+    const double c1 = c % 10 == 0 ? 0.0 : std::min(total * u(rng), 1.5);
+    const double c2 = std::min(total - c1, 1.5);
+    Vec3 n1(g(rng), g(rng), g(rng)), n2(g(rng), g(rng), g(rng));
+    n1.normalize();
+    n2.normalize();
+    const Vec3 w_in = n1 * (2 * c1 / tb), w_out = n2 * (2 * c2 / tb);
+    const SphericalBlendBound<double> bound = c2_blend_bound(w_in, w_out, tb);
+    ASSERT_TRUE(std::isfinite(bound.angular_jerk));
+    // The same blend, sampled 8 times as densely.
+    const double e = 1e-3 * tb, d = tb / 2 + e;
+    std::array<Waypoint<double>, 3> w{};
+    w[0].tb = e;
+    w[1].t = e / 2 + d;
+    w[1].tb = tb;
+    w[1].q = from_rotation_vector<double>(Vec3(w_in * d));
+    w[2].t = w[1].t + d + e / 2;
+    w[2].tb = e;
+    w[2].q = from_rotation_vector<double>(Vec3(w_out * d)) * w[1].q;
+    Traj traj;
+    ASSERT_TRUE(traj.generate(w, BlendProfile::C2).ok());
+    const MotionLimits<double> unit{1, 1, bound.angular_speed, bound.angular_accel, 1, bound.angular_jerk};
+    const JerkPeaks pk = c2_peaks(traj, unit, traj.piece_start(2), traj.piece_start(3), 512);
+    for (const double r : {pk.angular_speed, pk.angular_accel, pk.angular_jerk}) {
+      ASSERT_LE(r, 1 + kRoundOff) << "c1 " << c1 << " c2 " << c2 << " tb " << tb;
+      least = std::min(least, r);
+      most = std::max(most, r);
+    }
+  }
+  std::printf("[timing C2] bound vs 513 samples: sampled / bound in [%.5f, %.9f]\n", least, most);
+  EXPECT_GT(least, 0.97);
+}
+
+TEST(TimeParameterization, JerkLimitsNeedTheC2Profile) {
+  std::vector<PoseWaypoint<double>> w(2);
+  w[1].x = Vec3(0.1, 0, 0);
+  TimeParameterization<4, double> timing;
+  std::array<Waypoint<double>, 4> out{};
+  MotionLimits<double> l{0.5, 1.0, 1.0, 2.0};
+  EXPECT_TRUE(timing.compute(w, l, out).ok());
+  l.max_jerk = 5.0;
+  EXPECT_EQ(timing.compute(w, l, out), Status(Error::InvalidArgument, -1));
+  EXPECT_TRUE(timing.compute(w, l, out, BlendProfile::C2).ok());
+  l.max_angular_jerk = -1.0;
+  EXPECT_EQ(timing.compute(w, l, out, BlendProfile::C2), Status(Error::InfeasibleLimits, -1));
+  l.max_angular_jerk = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(timing.compute(w, l, out, BlendProfile::C2), Status(Error::NonFinite, -1));
+}
+
 std::vector<PoseWaypoint<double>> square_path() {
   std::vector<PoseWaypoint<double>> w(5);
   const Vec3 corners[5] = {{0, 0, 0}, {0.3, 0, 0}, {0.3, 0.3, 0}, {0, 0.3, 0.1}, {0, 0, 0}};

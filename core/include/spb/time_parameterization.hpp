@@ -43,6 +43,17 @@
 // Rotational deviation at t_j: q(t_j) is the geodesic midpoint of A and B, whose distances from
 // q_j are c1/4 and c2/4; by convexity of distance within pi/2 on S^3 it is at most (c1 + c2)/8.
 //
+// C2 profile (docs/c2-blends.md). Translation, exact: speed between |v1| and |v2|, peak
+// acceleration 1.5 |v2 - v1|/tb at the blend middle, peak jerk 6 |v2 - v1|/tb^2 at its ends,
+// deviation 3 |v2 - v1| tb/32. Rotation: q(t_j) is the geodesic midpoint of A and B, now
+// 3 c1/16 and 3 c2/16 from q_j, so the deviation is at most 3 (c1 + c2)/32. |omega|,
+// |d omega/dt| and the angular jerk come from c2_blend_bound: the trajectory's own exact
+// values at 65 instants of the blend, each raised by a quarter of the largest second
+// difference of its samples (the interpolation error h^2/8 |f''| with |f''| taken as twice
+// the sampled second differences over h^2). That margin assumes the sampled second
+// differences see the curvature; it is a dense-sample bound, not a proof like the
+// parabolic one above, and time_parameterization_test checks it against 513 samples.
+//
 // Search. Segment durations start at the speed limits; each pass sizes every blend to the
 // smallest tb meeting its acceleration limits (translation exactly, rotation with the certified
 // bound), then lengthens segments whose blends overlap, or whose blends cannot meet a limit at
@@ -52,6 +63,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -71,6 +83,10 @@ struct MotionLimits {
   Scalar max_accel{};              ///< linear acceleration |a| (m/s^2)
   Scalar max_angular_speed{};      ///< angular speed |omega| (rad/s)
   Scalar max_angular_accel{};      ///< angular acceleration |d omega/dt| (rad/s^2)
+  /// Linear jerk |da/dt| (m/s^3); infinite (the default): no limit. C2 profile only.
+  Scalar max_jerk = std::numeric_limits<Scalar>::infinity();
+  /// Angular jerk |d alpha/dt| (rad/s^3); infinite (the default): no limit. C2 profile only.
+  Scalar max_angular_jerk = std::numeric_limits<Scalar>::infinity();
 };
 
 /// A waypoint without times: pose plus optional per-waypoint blend constraints.
@@ -85,11 +101,13 @@ struct PoseWaypoint {
   Scalar max_angular_deviation = std::numeric_limits<Scalar>::infinity();
 };
 
-/// Certified upper bounds of |omega| (rad/s) and |d omega/dt| (rad/s^2) over one blend.
+/// Upper bounds of |omega| (rad/s), |d omega/dt| (rad/s^2) and, for the C2 profile, the
+/// angular jerk (rad/s^3) over one blend.
 template <class Scalar>
 struct SphericalBlendBound {
   Scalar angular_speed{};
   Scalar angular_accel{};
+  Scalar angular_jerk{};
 };
 
 /// Largest c1 + c2 (rad) of a rotational blend (see the header comment); keeps |r| < pi.
@@ -238,6 +256,56 @@ SphericalBlendBound<Scalar> spherical_blend_bound(const Eigen::Matrix<Scalar, 3,
   return {best_w / tb, best_a / (tb * tb)};
 }
 
+/// Bounds on |omega|, |alpha| and the angular jerk over the C2 blend between segments rotating
+/// at w_in and w_out (rad/s, world) with blend time tb (s, > 0), by the dense-sample rule of
+/// the header comment. Same domain as spherical_blend_bound (infinities outside it). No heap;
+/// fixed work (one small trajectory, 65 samples).
+template <class Scalar>
+SphericalBlendBound<Scalar> c2_blend_bound(const Eigen::Matrix<Scalar, 3, 1>& w_in,
+                                           const Eigen::Matrix<Scalar, 3, 1>& w_out, Scalar tb) noexcept {
+  constexpr Scalar kInf = std::numeric_limits<Scalar>::infinity();
+  const Scalar ws = w_in.norm() + w_out.norm();
+  if (!(tb > Scalar(0)) || !std::isfinite(ws * tb) || ws * tb / Scalar(2) > kMaxBlendHalfAngle<Scalar>) {
+    return {kInf, kInf, kInf};
+  }
+  // Segments of length tb/2 + e around the blend (the rates alone shape it), end blends e.
+  const Scalar e = Scalar(1e-3) * tb;
+  const Scalar d = tb / Scalar(2) + e;
+  std::array<Waypoint<Scalar>, 3> w{};
+  w[0].tb = e;
+  w[1].t = e / Scalar(2) + d;
+  w[1].tb = tb;
+  w[1].q = from_rotation_vector<Scalar>(Eigen::Matrix<Scalar, 3, 1>(w_in * d));
+  w[2].t = w[1].t + d + e / Scalar(2);
+  w[2].tb = e;
+  w[2].q = from_rotation_vector<Scalar>(Eigen::Matrix<Scalar, 3, 1>(w_out * d)) * w[1].q;
+  Trajectory<3, Scalar> blend;
+  if (!blend.generate(w, BlendProfile::C2).ok()) return {kInf, kInf, kInf};
+  constexpr int kSteps = 64;
+  const Scalar start = blend.piece_start(2);
+  const Scalar end = blend.piece_start(3);
+  Eigen::Matrix<Scalar, 3, 1> f[3][3];
+  for (auto& row : f) {
+    for (auto& v : row) v.setZero();
+  }
+  Scalar peak[3] = {};
+  Scalar curvature[3] = {};
+  TrajectoryCursor cursor;
+  for (int k = 0; k <= kSteps; ++k) {
+    const Scalar t = k == kSteps ? std::nextafter(end, start) : start + (end - start) * Scalar(k) / Scalar(kSteps);
+    const Sample<Scalar> s = blend.template evaluate<Eval::Jerk>(t, cursor);
+    const Eigen::Matrix<Scalar, 3, 1> now[3] = {s.omega, s.alpha, s.angular_jerk};
+    for (int i = 0; i < 3; ++i) {
+      f[i][0] = f[i][1];
+      f[i][1] = f[i][2];
+      f[i][2] = now[i];
+      peak[i] = std::max(peak[i], now[i].norm());
+      if (k >= 2) curvature[i] = std::max(curvature[i], (f[i][2] - Scalar(2) * f[i][1] + f[i][0]).norm());
+    }
+  }
+  return {peak[0] + curvature[0] / Scalar(4), peak[1] + curvature[1] / Scalar(4), peak[2] + curvature[2] / Scalar(4)};
+}
+
 /// Computes waypoint and blend times from limits for at most Capacity waypoints. Holds its
 /// work arrays (allocate it statically or as a member); no heap. Not real-time safe in the
 /// sense of a fixed per-cycle budget: O(n) work per pass, at most kMaxPasses passes.
@@ -257,9 +325,12 @@ class TimeParameterization {
   /// Errors (index = offending waypoint, or -1): TooFewWaypoints, CapacityExceeded (more than
   /// Capacity waypoints or out too small), NonFinite, NotUnitQuaternion, NonPositiveBlend
   /// (negative blend_time), InfeasibleLimits (a limit or deviation <= 0, or no timing found),
-  /// ZeroLengthSegment (waypoint equal to the previous one in position and orientation).
+  /// ZeroLengthSegment (waypoint equal to the previous one in position and orientation),
+  /// InvalidArgument (a finite jerk limit with the parabolic profile, whose jerk is unbounded).
+  /// The times are for the given profile: generate the trajectory with the same one.
   Status compute(std::span<const PoseWaypoint<Scalar>> waypoints, const MotionLimits<Scalar>& limits,
-                 std::span<Waypoint<Scalar>> out) noexcept {
+                 std::span<Waypoint<Scalar>> out, BlendProfile profile = BlendProfile::Parabolic) noexcept {
+    profile_ = profile;
     return run(waypoints, &limits, 0, out);
   }
 
@@ -267,8 +338,9 @@ class TimeParameterization {
   /// InvalidArgument): waypoint j's limits hold on its blend and on both adjacent segments.
   Status compute(std::span<const PoseWaypoint<Scalar>> waypoints,
                  std::span<const MotionLimits<Scalar>> limits,
-                 std::span<Waypoint<Scalar>> out) noexcept {
+                 std::span<Waypoint<Scalar>> out, BlendProfile profile = BlendProfile::Parabolic) noexcept {
     if (limits.size() != waypoints.size()) return {Error::InvalidArgument, -1};
+    profile_ = profile;
     return run(waypoints, limits.data(), 1, out);
   }
 
@@ -281,11 +353,16 @@ class TimeParameterization {
   static constexpr Scalar kUnitTolerance = std::is_same_v<Scalar, float> ? Scalar(1e-5) : Scalar(1e-6);
 
   static bool finite_limits(const MotionLimits<Scalar>& l) noexcept {
-    return std::isfinite(l.max_speed) && std::isfinite(l.max_accel) &&
-           std::isfinite(l.max_angular_speed) && std::isfinite(l.max_angular_accel);
+    return std::isfinite(l.max_speed) && std::isfinite(l.max_accel) && std::isfinite(l.max_angular_speed) &&
+           std::isfinite(l.max_angular_accel) && !std::isnan(l.max_jerk) && !std::isnan(l.max_angular_jerk);
   }
   static bool positive_limits(const MotionLimits<Scalar>& l) noexcept {
-    return l.max_speed > 0 && l.max_accel > 0 && l.max_angular_speed > 0 && l.max_angular_accel > 0;
+    return l.max_speed > 0 && l.max_accel > 0 && l.max_angular_speed > 0 && l.max_angular_accel > 0 &&
+           l.max_jerk > 0 && l.max_angular_jerk > 0;
+  }
+  bool c2() const noexcept { return profile_ == BlendProfile::C2; }
+  SphericalBlendBound<Scalar> rotation_bound(const Vec3& w1, const Vec3& w2, Scalar tb) const noexcept {
+    return c2() ? c2_blend_bound(w1, w2, tb) : spherical_blend_bound(w1, w2, tb);
   }
 
   struct BlendOutcome {
@@ -310,11 +387,15 @@ class TimeParameterization {
     BlendOutcome o;
     // Upper limits on tb: the deviations (interior waypoints) and the half-angle cap.
     Scalar hi_dev = kInf;
-    if (interior && std::isfinite(wp.max_deviation) && dv > 0) hi_dev = Scalar(8) * wp.max_deviation / dv;
+    // Deviation and peaks per unit |v2 - v1| (translation) and ws tb (rotation) by profile.
+    const Scalar dev_trans = c2() ? Scalar(32) / Scalar(3) : Scalar(8);
+    const Scalar dev_rot = c2() ? Scalar(64) / Scalar(3) : Scalar(16);
+    if (interior && std::isfinite(wp.max_deviation) && dv > 0) hi_dev = dev_trans * wp.max_deviation / dv;
     if (interior && std::isfinite(wp.max_angular_deviation) && ws > 0)
-      hi_dev = std::min(hi_dev, Scalar(16) * wp.max_angular_deviation / ws);
+      hi_dev = std::min(hi_dev, dev_rot * wp.max_angular_deviation / ws);
     const Scalar hi_cap = ws > 0 ? Scalar(2) * kMaxBlendHalfAngle<Scalar> / ws * (Scalar(1) - Scalar(64) * kEps) : kInf;
-    const Scalar lo_trans = dv / l.max_accel;
+    const Scalar lo_trans = c2() ? std::max(Scalar(1.5) * dv / l.max_accel, std::sqrt(Scalar(6) * dv / l.max_jerk))
+                                 : dv / l.max_accel;
     auto slow_both = [&](Scalar g) {
       o.grow_in = o.grow_out = std::max(g, min_grow);
       return o;
@@ -328,13 +409,20 @@ class TimeParameterization {
       return o;
     };
     auto ratio = [&](const SphericalBlendBound<Scalar>& b) {
-      return std::max(b.angular_accel / l.max_angular_accel, b.angular_speed / l.max_angular_speed);
+      return std::max({b.angular_accel / l.max_angular_accel, b.angular_speed / l.max_angular_speed,
+                       b.angular_jerk / l.max_angular_jerk});
+    };
+    // Every rotational limit holds on the blend.
+    auto meets = [&](const SphericalBlendBound<Scalar>& b) {
+      return b.angular_accel <= l.max_angular_accel && b.angular_speed <= l.max_angular_speed &&
+             b.angular_jerk <= l.max_angular_jerk;
     };
     if (wp.blend_time > 0) {
       // Fixed tb: with tb fixed, slowing both sides by g divides every rate by at least g.
       o.tb = wp.blend_time;
       Scalar g = std::max({Scalar(1), lo_trans / o.tb, o.tb / hi_dev, o.tb / hi_cap});
-      if (ws > 0 && o.tb <= hi_cap) g = std::max(g, ratio(spherical_blend_bound(w1, w2, o.tb)));
+      if (c2() && dv > 0) g = std::max(g, Scalar(6) * dv / (o.tb * o.tb * l.max_jerk));
+      if (ws > 0 && o.tb <= hi_cap) g = std::max(g, ratio(rotation_bound(w1, w2, o.tb)));
       return g > 1 ? slow_both(g) : o;
     }
     const Scalar floor_tb =
@@ -344,32 +432,34 @@ class TimeParameterization {
       // The linear part of the bound is exactly K1/tb for the acceleration and constant for
       // the speed: evaluated at a tiny tb it gives a lower limit on tb and the speed overshoot.
       const Scalar ref_tb = Scalar(1e-3) * hi_cap;
-      const SphericalBlendBound<Scalar> ref = spherical_blend_bound(w1, w2, ref_tb);
+      const SphericalBlendBound<Scalar> ref = rotation_bound(w1, w2, ref_tb);
       if (ref.angular_speed > l.max_angular_speed) {
         o.tb = std::min(tb, hi_cap);
         return slow_both(ref.angular_speed / l.max_angular_speed * (Scalar(1) + Scalar(1e-9)));
       }
-      tb = std::max(tb, ref.angular_accel * ref_tb / l.max_angular_accel);
+      tb = std::max({tb, ref.angular_accel * ref_tb / l.max_angular_accel,
+                     std::sqrt(ref.angular_jerk / l.max_angular_jerk) * ref_tb});
       // Fixed point tb <- tb * alpha_bound(tb) / alpha_max (exact for bounds K1/tb + K2),
       // forced upward by a step that doubles after a few iterations so that it ends.
       Scalar step = std::max(Scalar(1e-7), Scalar(64) * kEps);
       bool found = false;
       Scalar last = tb;
       for (int it = 0; it < kMaxBlendIterations && tb <= hi_cap; ++it) {
-        const SphericalBlendBound<Scalar> b = spherical_blend_bound(w1, w2, tb);
+        const SphericalBlendBound<Scalar> b = rotation_bound(w1, w2, tb);
         last = tb;
-        if (b.angular_accel <= l.max_angular_accel && b.angular_speed <= l.max_angular_speed) {
+        if (meets(b)) {
           found = true;
           break;
         }
         if (b.angular_speed > l.max_angular_speed) break;  // grows with tb: no larger tb helps
-        tb = std::max(tb * b.angular_accel / l.max_angular_accel, tb * (Scalar(1) + step));
+        tb = std::max({tb * b.angular_accel / l.max_angular_accel,
+                       tb * std::sqrt(b.angular_jerk / l.max_angular_jerk), tb * (Scalar(1) + step)});
         if (it >= 8) step *= Scalar(2);
       }
       if (!found) {
         // Slowing both sides and the blend by g keeps c1, c2 and divides alpha by g^2.
         o.tb = std::min(last, hi_cap);
-        const Scalar r = ratio(spherical_blend_bound(w1, w2, o.tb));
+        const Scalar r = ratio(rotation_bound(w1, w2, o.tb));
         return slow_rotation(std::isfinite(r) ? std::sqrt(r) : Scalar(1.1));
       }
     }
@@ -431,6 +521,9 @@ class TimeParameterization {
       }
       if (!finite_limits(l)) return {Error::NonFinite, stride ? j : -1};
       if (!positive_limits(l)) return {Error::InfeasibleLimits, stride ? j : -1};
+      if (!c2() && (std::isfinite(l.max_jerk) || std::isfinite(l.max_angular_jerk))) {
+        return {Error::InvalidArgument, stride ? j : -1};
+      }
       if (std::abs(w.q.norm() - Scalar(1)) > kUnitTolerance) return {Error::NotUnitQuaternion, j};
       if (w.blend_time < 0) return {Error::NonPositiveBlend, j};
       if (!(w.max_deviation > 0) || !(w.max_angular_deviation > 0)) return {Error::InfeasibleLimits, j};
@@ -493,6 +586,7 @@ class TimeParameterization {
   Scalar tb_[kStorage] = {};
   Scalar grow_[kStorage] = {};
   int passes_ = 0;
+  BlendProfile profile_ = BlendProfile::Parabolic;
 };
 
 }  // namespace spb
