@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstring>
 #include <iterator>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -23,11 +24,12 @@ using PlanTrajectory = Trajectory<kPlanCapacity, double>;
 using PlanTiming = TimeParameterization<kPlanCapacity, double>;
 
 constexpr const char* kPlanHelp = R"(usage: spb plan WAYPOINTS.csv [--rate HZ] [-o OUT.csv] [--summary]
+                [--profile parabolic|c2]
                 [--max-speed V --max-accel A --max-angular-speed W --max-angular-accel B]
-                [--emit-waypoints FILE]
+                [--max-jerk J --max-angular-jerk Z] [--emit-waypoints FILE]
 
-Samples the spherical parabolic blend trajectory through the waypoints, from the first
-waypoint's time to the last one's inclusive, at HZ samples per second (default 1000).
+Samples the spherical blend trajectory through the waypoints, from the first waypoint's
+time to the last one's inclusive, at HZ samples per second (default 1000).
 
 Input (CSV): a header naming the columns t,tb,x,y,z,qw,qx,qy,qz in any order, then one
 waypoint per line. '#' starts a comment line; blank lines are skipped.
@@ -37,24 +39,30 @@ waypoint per line. '#' starts a comment line; blank lines are skipped.
   x,y,z  tool position in the world frame (m)
   qw..qz tool orientation, unit Hamilton quaternion (normalised if within 1e-6 of unit norm)
 Without t and tb columns the times come from limits (the fastest timing found that keeps
-|v|, |a|, |omega|, |d omega/dt| within them at every instant), given as options or in a
-comment line of the file, options winning:
+|v|, |a|, |omega|, |d omega/dt| (and with --profile c2 the jerks, when limited) within
+them at every instant), given as options or in a comment line of the file, options winning:
   # limits: max-speed=0.25 max-accel=0.5 max-angular-speed=0.8 max-angular-accel=2
 
 Output (CSV, full double precision), one row per sample:
-  t,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,ax,ay,az,dwx,dwy,dwz,region,index
+  t,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,ax,ay,az,dwx,dwy,dwz,region,index,jx,jy,jz,ddwx,ddwy,ddwz
   v: linear velocity (m/s); w: angular velocity, world frame (rad/s); a: linear acceleration
   (m/s^2); dw: angular acceleration (rad/s^2); region: blend, linear or hold; index: the
-  waypoint the blend is around, or the first waypoint of the linear segment.
+  waypoint the blend is around, or the first waypoint of the linear segment; j: linear jerk
+  (m/s^3); ddw: angular jerk (rad/s^3), one-sided where the acceleration steps (parabolic).
 
 Options:
   --rate HZ     samples per second (default 1000)
   -o FILE       write the samples to FILE instead of standard output
   --summary     print a short summary instead of the samples (unless -o is given)
+  --profile P   blend profile: parabolic (the paper's, default; acceleration steps at blend
+                ends and middles) or c2 (docs/c2-blends.md: acceleration continuous, jerk
+                bounded, same linear regions)
   --max-speed V           linear speed limit (m/s)
   --max-accel A           linear acceleration limit (m/s^2)
   --max-angular-speed W   angular speed limit (rad/s)
   --max-angular-accel B   angular acceleration limit (rad/s^2)
+  --max-jerk J            linear jerk limit (m/s^3; --profile c2 only; default none)
+  --max-angular-jerk Z    angular jerk limit (rad/s^3; --profile c2 only; default none)
   --emit-waypoints FILE   write the timed waypoints (t,tb,x,y,z,qw,qx,qy,qz) to FILE
 
 Exit status: 0 success, 2 invalid input or usage (one line on stderr: FILE:LINE: problem),
@@ -81,12 +89,16 @@ struct PlanOptions {
   double rate = 1000.0;
   bool summary = false;
   std::string emit_waypoints;
-  // Limits from the options; NaN when not given.
-  double limits[4] = {NAN, NAN, NAN, NAN};
+  BlendProfile profile = BlendProfile::Parabolic;
+  // Limits from the options; NaN when not given. The first four are required for timing.
+  double limits[6] = {NAN, NAN, NAN, NAN, NAN, NAN};
 };
 
 // Option and "# limits:" key names, in the order of PlanOptions::limits.
-constexpr const char* kLimitNames[4] = {"max-speed", "max-accel", "max-angular-speed", "max-angular-accel"};
+constexpr int kLimitCount = 6;
+constexpr int kRequiredLimits = 4;
+constexpr const char* kLimitNames[kLimitCount] = {"max-speed",         "max-accel", "max-angular-speed",
+                                                  "max-angular-accel", "max-jerk",  "max-angular-jerk"};
 
 bool parse_limit(const char* text, double& out) {
   char* end = nullptr;
@@ -96,7 +108,7 @@ bool parse_limit(const char* text, double& out) {
 
 // Fills the limits not given as options from a "# limits: key=value ..." comment line.
 // Returns false with `error` set when the line is malformed.
-bool limits_from_comments(const WaypointFile& file, double (&limits)[4], InputError& error) {
+bool limits_from_comments(const WaypointFile& file, double (&limits)[kLimitCount], InputError& error) {
   for (const CsvComment& c : file.comments) {
     if (c.text.rfind("limits:", 0) != 0) continue;
     std::string rest = c.text.substr(7);
@@ -109,11 +121,12 @@ bool limits_from_comments(const WaypointFile& file, double (&limits)[4], InputEr
       const std::size_t eq = item.find('=');
       const std::string key = item.substr(0, eq);
       int k = 0;
-      while (k < 4 && key != kLimitNames[k]) ++k;
+      while (k < kLimitCount && key != kLimitNames[k]) ++k;
       double value = 0;
-      if (eq == std::string::npos || k == 4 || !parse_limit(item.c_str() + eq + 1, value)) {
+      if (eq == std::string::npos || k == kLimitCount || !parse_limit(item.c_str() + eq + 1, value)) {
         error = {file.path, c.line, "limits: expected key=value with key max-speed, max-accel, "
-                                    "max-angular-speed or max-angular-accel and value > 0, got '" + item + "'"};
+                                    "max-angular-speed, max-angular-accel, max-jerk or max-angular-jerk "
+                                    "and value > 0, got '" + item + "'"};
         return false;
       }
       if (std::isnan(limits[k])) limits[k] = value;
@@ -155,6 +168,16 @@ int parse_options(int argc, char** argv, PlanOptions& o) {
       o.output = v;
     } else if (arg == "--summary") {
       o.summary = true;
+    } else if (arg == "--profile") {
+      const char* v = value();
+      const std::string name = v != nullptr ? v : "";
+      if (name == "parabolic") {
+        o.profile = BlendProfile::Parabolic;
+      } else if (name == "c2") {
+        o.profile = BlendProfile::C2;
+      } else {
+        return usage_error("--profile needs parabolic or c2");
+      }
     } else if (arg == "--emit-waypoints") {
       const char* v = value();
       if (v == nullptr) return usage_error("--emit-waypoints needs a file name");
@@ -174,16 +197,22 @@ int parse_options(int argc, char** argv, PlanOptions& o) {
     }
   }
   if (o.input.empty()) return usage_error("no waypoint file given");
+  for (int k = kRequiredLimits; k < kLimitCount; ++k) {
+    if (!std::isnan(o.limits[k]) && o.profile != BlendProfile::C2) {
+      return usage_error(std::string("--") + kLimitNames[k] + " needs --profile c2 (the parabolic profile's jerk is unbounded)");
+    }
+  }
   return -1;
 }
 
 void write_row(std::FILE* out, double t, const Sample<double>& s) {
   std::fprintf(out,
                "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,"
-               "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%s,%d\n",
+               "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%s,%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n",
                t, s.x.x(), s.x.y(), s.x.z(), s.q.w(), s.q.x(), s.q.y(), s.q.z(), s.v.x(), s.v.y(),
                s.v.z(), s.omega.x(), s.omega.y(), s.omega.z(), s.a.x(), s.a.y(), s.a.z(),
-               s.alpha.x(), s.alpha.y(), s.alpha.z(), region_name(s.region), static_cast<int>(s.index));
+               s.alpha.x(), s.alpha.y(), s.alpha.z(), region_name(s.region), static_cast<int>(s.index),
+               s.jerk.x(), s.jerk.y(), s.jerk.z(), s.angular_jerk.x(), s.angular_jerk.y(), s.angular_jerk.z());
 }
 
 }  // namespace
@@ -203,21 +232,28 @@ int plan_main(int argc, char** argv) {
       std::fprintf(stderr, "%s\n", error.to_string().c_str());
       return 2;
     }
-    for (int k = 0; k < 4; ++k) {
-      if (std::isnan(opt.limits[k])) {
+    for (int k = 0; k < kLimitCount; ++k) {
+      if (k >= kRequiredLimits && !std::isnan(opt.limits[k]) && opt.profile != BlendProfile::C2) {
+        std::fprintf(stderr, "%s: limits: %s needs --profile c2 (the parabolic profile's jerk is unbounded)\n",
+                     opt.input.c_str(), kLimitNames[k]);
+        return 2;
+      }
+      if (k < kRequiredLimits && std::isnan(opt.limits[k])) {
         std::fprintf(stderr, "%s: the file has no t and tb columns and no %s limit (--%s or # limits:)\n",
                      opt.input.c_str(), kLimitNames[k], kLimitNames[k]);
         return 2;
       }
     }
-    const MotionLimits<double> limits{opt.limits[0], opt.limits[1], opt.limits[2], opt.limits[3]};
+    const auto optional = [](double v) { return std::isnan(v) ? std::numeric_limits<double>::infinity() : v; };
+    const MotionLimits<double> limits{opt.limits[0], opt.limits[1], opt.limits[2], opt.limits[3],
+                                      optional(opt.limits[4]), optional(opt.limits[5])};
     std::vector<PoseWaypoint<double>> poses(file.waypoints.size());
     for (std::size_t i = 0; i < poses.size(); ++i) {
       poses[i].x = file.waypoints[i].x;
       poses[i].q = file.waypoints[i].q;
     }
     auto timing = std::make_unique<PlanTiming>();
-    if (const Status s = timing->compute(poses, limits, file.waypoints); !s.ok()) {
+    if (const Status s = timing->compute(poses, limits, file.waypoints, opt.profile); !s.ok()) {
       std::fprintf(stderr, "%s\n", describe_status(file, s).to_string().c_str());
       return 2;
     }
@@ -227,7 +263,7 @@ int plan_main(int argc, char** argv) {
     return 1;
   }
   auto trajectory = std::make_unique<PlanTrajectory>();
-  if (const Status s = trajectory->generate(file.waypoints); !s.ok()) {
+  if (const Status s = trajectory->generate(file.waypoints, opt.profile); !s.ok()) {
     std::fprintf(stderr, "%s\n", describe_status(file, s).to_string().c_str());
     return 2;
   }
@@ -247,10 +283,11 @@ int plan_main(int argc, char** argv) {
     }
   }
   if (write_samples) {
-    std::fputs("t,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,ax,ay,az,dwx,dwy,dwz,region,index\n", out);
+    std::fputs("t,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,ax,ay,az,dwx,dwy,dwz,region,index,jx,jy,jz,ddwx,ddwy,ddwz\n", out);
   }
 
   double max_speed = 0, max_angular_speed = 0, max_accel = 0, max_angular_accel = 0, path = 0;
+  double max_jerk = 0, max_angular_jerk = 0;
   long long rows = 0, blend_rows = 0;
   TrajectoryCursor cursor;
   Eigen::Vector3d previous_x = trajectory->waypoint(0).x;
@@ -261,6 +298,8 @@ int plan_main(int argc, char** argv) {
     max_angular_speed = std::max(max_angular_speed, s.omega.norm());
     max_accel = std::max(max_accel, s.a.norm());
     max_angular_accel = std::max(max_angular_accel, s.alpha.norm());
+    max_jerk = std::max(max_jerk, s.jerk.norm());
+    max_angular_jerk = std::max(max_angular_jerk, s.angular_jerk.norm());
     path += (s.x - previous_x).norm();
     previous_x = s.x;
     ++rows;
@@ -284,6 +323,9 @@ int plan_main(int argc, char** argv) {
     std::fprintf(s, "  max speed        %.4f m/s, max acceleration %.4f m/s^2\n", max_speed, max_accel);
     std::fprintf(s, "  max angular      %.4f rad/s, max angular acceleration %.4f rad/s^2\n",
                  max_angular_speed, max_angular_accel);
+    std::fprintf(s, "  profile          %s: max jerk %.4f m/s^3, max angular jerk %.4f rad/s^3%s\n",
+                 opt.profile == BlendProfile::C2 ? "c2" : "parabolic", max_jerk, max_angular_jerk,
+                 opt.profile == BlendProfile::C2 ? "" : " (between acceleration steps)");
   }
   return 0;
 }

@@ -65,13 +65,17 @@ Peaks peaks(const std::string& samples) {
   return p;
 }
 
-void expect_within(const Peaks& p, double v, double a, double w, double b) {
+// jerk_limited: the jerk limits may be the binding ones, so no speed or acceleration needs
+// to be reached.
+void expect_within(const Peaks& p, double v, double a, double w, double b, bool jerk_limited = false) {
   EXPECT_LE(p.speed, v * (1 + 1e-9));
   EXPECT_LE(p.accel, a * (1 + 1e-9));
   EXPECT_LE(p.angular_speed, w * (1 + 1e-9));
   EXPECT_LE(p.angular_accel, b * (1 + 1e-9));
   // Tight: at least one limit is reached to within the 1 kHz sampling resolution.
-  EXPECT_GT(std::max({p.speed / v, p.accel / a, p.angular_speed / w, p.angular_accel / b}), 0.98);
+  if (!jerk_limited) {
+    EXPECT_GT(std::max({p.speed / v, p.accel / a, p.angular_speed / w, p.angular_accel / b}), 0.98);
+  }
 }
 
 TEST(PlanLimits, OptionsTimeAFileWithoutTimes) {
@@ -117,6 +121,29 @@ TEST(PlanLimits, LimitsCommentLineAndOptionsOverrideIt) {
   EXPECT_GT(p.duration, peaks(from_file.result.out).duration);
 }
 
+// --profile c2 with jerk limits: the jerk columns (after the existing ones) stay within
+// them, some limit is reached, and the motion starts and ends at rest with zero acceleration.
+TEST(PlanLimits, C2ProfileKeepsJerkLimits) {
+  const PlanRun r = plan(kUntimed, kLimitOptions + " --profile c2 --max-jerk 2 --max-angular-jerk 6");
+  ASSERT_EQ(r.result.exit_status, 0) << r.result.err;
+  expect_within(peaks(r.result.out), 0.25, 0.5, 0.8, 2.0, true);
+  const auto rows = lines(r.result.out);
+  double jerk = 0, angular_jerk = 0;
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    const auto v = numbers(rows[i]);
+    ASSERT_EQ(v.size(), 27U) << rows[i];
+    jerk = std::max(jerk, std::sqrt(v[21] * v[21] + v[22] * v[22] + v[23] * v[23]));
+    angular_jerk = std::max(angular_jerk, std::sqrt(v[24] * v[24] + v[25] * v[25] + v[26] * v[26]));
+  }
+  EXPECT_LE(jerk, 2 * (1 + 1e-9));
+  EXPECT_LE(angular_jerk, 6 * (1 + 1e-9));
+  EXPECT_GT(std::max(jerk / 2, angular_jerk / 6), 0.9) << "the jerk limits bind on this path";
+  for (const std::size_t row : {std::size_t(1), rows.size() - 1}) {
+    const auto v = numbers(rows[row]);
+    for (std::size_t c = 8; c < 20; ++c) EXPECT_NEAR(v[c], 0.0, 1e-9) << "row " << row << " column " << c;
+  }
+}
+
 TEST(PlanLimits, MissingOrBadLimitsAreInputErrors) {
   auto expect_error = [](const PlanRun& r, const std::string& fragment) {
     EXPECT_EQ(r.result.exit_status, 2) << r.result.err;
@@ -129,7 +156,11 @@ TEST(PlanLimits, MissingOrBadLimitsAreInputErrors) {
   expect_error(plan(kUntimed, "--max-speed 0 --max-accel 0.5 --max-angular-speed 0.8 --max-angular-accel 2"),
                "--max-speed");
   expect_error(plan(kUntimed, "--max-speed fast"), "--max-speed");
-  expect_error(plan("# limits: max-speed=0.25 max-jerk=3\n" + kUntimed, ""), "w.csv:1: limits");
+  expect_error(plan("# limits: max-speed=0.25 max-snap=3\n" + kUntimed, ""), "w.csv:1: limits");
+  // Jerk limits need the C2 profile (the parabolic one's acceleration steps).
+  expect_error(plan("# limits: max-jerk=3\n" + kUntimed, kLimitOptions), "max-jerk needs --profile c2");
+  expect_error(plan(kUntimed, kLimitOptions + " --max-angular-jerk 3"), "--max-angular-jerk needs --profile c2");
+  expect_error(plan(kUntimed, kLimitOptions + " --profile cubic"), "--profile needs parabolic or c2");
   expect_error(plan("# limits: max-speed=-1\n" + kUntimed, ""), "w.csv:1: limits");
   // A repeated waypoint cannot be timed: named by its line.
   const std::string repeated = kUntimed + "0.4,0.0,0.5,1,0,0,0\n";

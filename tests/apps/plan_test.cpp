@@ -15,7 +15,8 @@ namespace {
 using spb::test::run_command;
 using spb::test::spb_program;
 
-const std::string kHeader = "t,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,ax,ay,az,dwx,dwy,dwz,region,index";
+const std::string kHeader =
+    "t,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,ax,ay,az,dwx,dwy,dwz,region,index,jx,jy,jz,ddwx,ddwy,ddwz";
 
 std::string fig5() { return std::string(SPB_SOURCE_DIR) + "/examples/fig5.csv"; }
 
@@ -52,7 +53,7 @@ TEST(PlanCli, Fig5SamplesFromFirstToLastWaypointInclusive) {
   ASSERT_EQ(rows.size(), 1U + 801U);  // 0..8 s at 100 Hz inclusive
   const auto first = numbers(rows[1]);
   const auto last = numbers(rows.back());
-  ASSERT_EQ(first.size(), 21U);  // 20 numeric columns + the index (region is a word)
+  ASSERT_EQ(first.size(), 27U);  // 20 numeric columns, the index (region is a word), 6 jerks
   EXPECT_EQ(first[0], 0.0);
   EXPECT_DOUBLE_EQ(last[0], 8.0);
   EXPECT_DOUBLE_EQ(first[1], 0.45);
@@ -61,7 +62,7 @@ TEST(PlanCli, Fig5SamplesFromFirstToLastWaypointInclusive) {
   for (int c = 8; c < 14; ++c) EXPECT_NEAR(last[static_cast<std::size_t>(c)], 0.0, 1e-12) << "at rest at tn";
   for (std::size_t i = 1; i < rows.size(); ++i) {
     const auto v = numbers(rows[i]);
-    ASSERT_EQ(v.size(), 21U) << rows[i];
+    ASSERT_EQ(v.size(), 27U) << rows[i];
     const double norm = std::sqrt(v[4] * v[4] + v[5] * v[5] + v[6] * v[6] + v[7] * v[7]);
     EXPECT_NEAR(norm, 1.0, 1e-12) << rows[i];
     const bool region_ok = rows[i].find(",blend,") != std::string::npos ||
