@@ -6,9 +6,11 @@
 // the classic parabolic blend over the same windows (NOTES 5). Virtual end waypoints (NOTES 6):
 // q0 repeated at t0 + tb0/2 and qn at tn - tbn/2, so the first blend spans [t0, t0 + tb0], the
 // last [tn - tbn, tn], and the motion starts and ends at rest. Outside [t0, tn] the end pose is
-// held at rest (NOTES 8).
+// held at rest (NOTES 8). BlendProfile::C2 replaces the parameter ramps inside each window
+// (cubic velocity ramps for u_ij, u_jk and the translation, a quintic u_j; docs/c2-blends.md)
+// so that acceleration is continuous too; the linear regions are the same.
 //
-// Angular velocity and acceleration are analytic and exact. In a blend q = a q1 + b q2 with
+// Angular velocity, acceleration and jerk are analytic and exact. In a blend q = a q1 + b q2 with
 // a, b the slerp weights (quaternion.hpp) written as functions of u_j and
 // lambda = 1 - q1.q2 = |q1 - q2|^2 / 2, whose time derivatives are polynomial in q1, q2 and
 // their derivatives; this stays exact at theta -> 0 where the paper's eq. 31 divides by zero.
