@@ -90,6 +90,7 @@ Operator commands, one per line on standard input while the loop runs: pause, re
 speed F (F in [0, 1]), stop.
 
 Options:
+  --profile P     blend profile: parabolic (default) or c2 (continuous acceleration)
   --rt            lock memory, prefault the stack, 1 ns timer slack, SCHED_FIFO priority 80
                   (each step that fails is reported once and the run continues)
   --require-rt    like --rt, but any failed step is fatal (exit 1)
@@ -107,6 +108,7 @@ Exit status: 0 completed or stopped on request, 1 a fault stopped it or a runtim
 struct RunOptions {
   std::string input;
   std::string task;
+  BlendProfile profile = BlendProfile::Parabolic;
   RunDriveOptions drives;
   std::string log;
   bool print_start = false;
@@ -148,6 +150,8 @@ int parse_options(int argc, char** argv, RunOptions& opt) {
     } else if ((a == "--task" || a == "--drives" || a == "--log" || a == "--iface") && has_value) {
       (a == "--task" ? opt.task : a == "--drives" ? opt.drives.name : a == "--iface" ? opt.drives.iface : opt.log) =
           argv[++i];
+    } else if (a == "--profile" && has_value) {
+      if (!parse_blend_profile(argv[++i], opt.profile)) return usage_error("--profile needs parabolic or c2, got", argv[i]);
     } else if (a == "--first-node" && has_value) {
       if (!parse_number(argv[++i], number) || number < 1.0 || number > 127.0 - (kLwa4dDofs - 1) ||
           number != std::floor(number)) {
@@ -508,7 +512,7 @@ int run_main(int argc, char** argv) {
   if (const int status = parse_options(argc, argv, opt); status >= 0) return status;
   install_signal_handlers();
   auto trajectory = std::make_unique<TaskTrajectory>();
-  if (const int status = load_task_or_file("run", opt.task, opt.input, *trajectory); status >= 0) return status;
+  if (const int status = load_task_or_file("run", opt.task, opt.input, *trajectory, opt.profile); status >= 0) return status;
 
   const auto chain = lwa4d_chain<double>();
   const Lwa4dVector nominal = lwa4d_nominal<double>();

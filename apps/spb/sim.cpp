@@ -29,6 +29,7 @@ using Cycle = TrackingCycle<kLwa4dDofs, double>;
 
 constexpr const char* kSimHelp = R"(usage: spb sim (WAYPOINTS.csv | --task NAME) [--duration S] [--speed F]
                [--events LIST] [--out DIR] [--lag TAU] [--noise SIGMA] [--seed N]
+               [--profile parabolic|c2]
 
 Runs the tracking cycle (spb/tracking_cycle.hpp) at 1 kHz of simulated time against a
 kinematic Schunk LWA4D: the spherical parabolic blend trajectory through the waypoints is the
@@ -49,6 +50,8 @@ Options:
   --speed F     operator speed factor in [0, 1] (default 1)
   --events LIST operator commands at simulated times (s from the start), comma-separated:
                 T:pause, T:resume, T:speed F, T:stop   e.g. "3:pause,4:resume,6:speed 0.5"
+  --profile P   blend profile: parabolic (default) or c2 (continuous acceleration, which the
+                tracking cycle feeds forward; docs/c2-blends.md)
   --out DIR     write DIR/trajectory.csv (reference and actual pose and twist per cycle),
                 DIR/joints.csv (joint positions, velocity and acceleration commands, speed
                 factor) and PNG plots (gnuplot)
@@ -77,6 +80,7 @@ struct SimEvent {
 struct SimOptions {
   std::string input;
   std::string task;
+  BlendProfile profile = BlendProfile::Parabolic;
   std::string out;
   double duration = -1.0;
   double speed = 1.0;
@@ -133,6 +137,11 @@ int parse_options(int argc, char** argv, SimOptions& opt) {
     }
     if ((a == "--task" || a == "--out") && has_value) {
       (a == "--task" ? opt.task : opt.out) = argv[++i];
+    } else if (a == "--profile" && has_value) {
+      if (!parse_blend_profile(argv[++i], opt.profile)) {
+        std::fprintf(stderr, "spb sim: --profile needs parabolic or c2, got '%s'\n", argv[i]);
+        return 2;
+      }
     } else if (a == "--events" && has_value) {
       std::string bad;
       if (!parse_events(argv[++i], opt.events, bad)) {
@@ -341,7 +350,7 @@ int sim_main(int argc, char** argv) {
   if (const int status = parse_options(argc, argv, opt); status >= 0) return status;
 
   auto trajectory = std::make_unique<TaskTrajectory>();
-  if (const int status = load_task_or_file("sim", opt.task, opt.input, *trajectory); status >= 0) return status;
+  if (const int status = load_task_or_file("sim", opt.task, opt.input, *trajectory, opt.profile); status >= 0) return status;
 
   const auto chain = lwa4d_chain<double>();
   const auto limits = lwa4d_limits<double>();

@@ -73,8 +73,14 @@ std::vector<Waypoint<double>> fig5_task() {
   return w;
 }
 
+bool parse_blend_profile(const std::string& name, BlendProfile& profile) {
+  if (name != "parabolic" && name != "c2") return false;
+  profile = name == "c2" ? BlendProfile::C2 : BlendProfile::Parabolic;
+  return true;
+}
+
 int load_task_or_file(const char* command, const std::string& task, const std::string& path,
-                      TaskTrajectory& trajectory) {
+                      TaskTrajectory& trajectory, BlendProfile profile) {
   std::vector<Waypoint<double>> waypoints;
   WaypointFile file;
   if (!task.empty()) {
@@ -94,7 +100,7 @@ int load_task_or_file(const char* command, const std::string& task, const std::s
     }
     waypoints = file.waypoints;
   }
-  if (const Status s = trajectory.generate(waypoints); !s.ok()) {
+  if (const Status s = trajectory.generate(waypoints, profile); !s.ok()) {
     if (task.empty()) {
       std::fprintf(stderr, "%s\n", describe_status(file, s).to_string().c_str());
     } else {

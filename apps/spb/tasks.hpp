@@ -36,11 +36,14 @@ bool builtin_task(const std::string& name, std::vector<Waypoint<double>>& out);
 /// The trajectory type of spb sim and spb run (instantiated in spb_core).
 using TaskTrajectory = Trajectory<kDefaultTrajectoryCapacity, double>;
 
-/// Generates `trajectory` from the built-in task `task` when it is not empty, else from the
-/// timed waypoint file `path`. Returns -1 on success, or exit status 2 after printing one line
-/// on stderr ("spb COMMAND: ..." or "FILE:LINE: ...").
+/// Generates `trajectory` with `profile` from the built-in task `task` when it is not empty,
+/// else from the timed waypoint file `path`. Returns -1 on success, or exit status 2 after
+/// printing one line on stderr ("spb COMMAND: ..." or "FILE:LINE: ...").
 int load_task_or_file(const char* command, const std::string& task, const std::string& path,
-                      TaskTrajectory& trajectory);
+                      TaskTrajectory& trajectory, BlendProfile profile = BlendProfile::Parabolic);
+
+/// The blend profile named by a --profile value ("parabolic" or "c2"); false for any other.
+bool parse_blend_profile(const std::string& name, BlendProfile& profile);
 
 /// Result of find_start_configuration().
 struct StartConfiguration {
