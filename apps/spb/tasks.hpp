@@ -42,11 +42,15 @@ inline constexpr double kTaskRate = 1000.0;
 /// Most cycles of spb sim and spb run (1e6 s at kTaskRate).
 inline constexpr std::int64_t kMaxTaskCycles = 1'000'000'000;
 
-/// Generates `trajectory` from the built-in task `task` when it is not empty, else from the
-/// timed waypoint file `path`, and checks that it can be run for kMaxTaskCycles at most. Returns -1 on success, or exit status 2 after printing one line
-/// on stderr ("spb COMMAND: ..." or "FILE:LINE: ...").
+/// Generates `trajectory` with `profile` from the built-in task `task` when it is not empty,
+/// else from the timed waypoint file `path`, and checks that it can be run for kMaxTaskCycles
+/// at most. Returns -1 on success, or exit status 2 after printing one line on stderr
+/// ("spb COMMAND: ..." or "FILE:LINE: ...").
 int load_task_or_file(const char* command, const std::string& task, const std::string& path,
-                      TaskTrajectory& trajectory);
+                      TaskTrajectory& trajectory, BlendProfile profile = BlendProfile::Parabolic);
+
+/// The blend profile named by a --profile value ("parabolic" or "c2"); false for any other.
+bool parse_blend_profile(const std::string& name, BlendProfile& profile);
 
 /// Result of find_start_configuration().
 struct StartConfiguration {

@@ -213,7 +213,7 @@ bool parse_waypoint_csv(std::string_view text, const std::string& path, Waypoint
   return true;
 }
 
-bool limits_from_comments(const WaypointFile& file, double (&limits)[4], InputError& error) {
+bool limits_from_comments(const WaypointFile& file, double (&limits)[kLimitCount], InputError& error) {
   for (const CsvComment& c : file.comments) {
     if (c.text.rfind("limits:", 0) != 0) continue;
     std::string rest = c.text.substr(7);
@@ -226,14 +226,14 @@ bool limits_from_comments(const WaypointFile& file, double (&limits)[4], InputEr
       const std::size_t eq = item.find('=');
       const std::string key = item.substr(0, eq);
       int k = 0;
-      while (k < 4 && key != kLimitNames[k]) ++k;
+      while (k < kLimitCount && key != kLimitNames[k]) ++k;
       double value = 0;
-      if (eq == std::string::npos || k == 4 ||
+      if (eq == std::string::npos || k == kLimitCount ||
           !parse_decimal_in(std::string_view(item).substr(eq + 1), kMinLimit, kMaxLimit, value)) {
         char range[64];
         std::snprintf(range, sizeof range, "%g to %g", kMinLimit, kMaxLimit);
         error = {file.path, c.line, "limits: expected key=value with key max-speed, max-accel, "
-                                    "max-angular-speed or max-angular-accel and value " + std::string(range) +
+                                    "max-angular-speed, max-angular-accel, max-jerk or max-angular-jerk and value " + std::string(range) +
                                     ", got " + in_quotes(item)};
         return false;
       }

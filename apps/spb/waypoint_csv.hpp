@@ -24,9 +24,14 @@ inline constexpr double kMaxWaypointTime = 1e9;
 /// Largest |x|, |y|, |z| accepted (m).
 inline constexpr double kMaxWaypointPosition = 1e6;
 
+/// Number of motion limits, and how many of them timing needs (the jerk ones only the C2 profile).
+inline constexpr int kLimitCount = 6;
+inline constexpr int kRequiredLimits = 4;
 /// Names of the motion limits, in the order of MotionLimits (speed, acceleration, angular
-/// speed, angular acceleration): the keys of a "# limits:" line and, after "--", the options.
-inline constexpr const char* kLimitNames[4] = {"max-speed", "max-accel", "max-angular-speed", "max-angular-accel"};
+/// speed, angular acceleration, jerk, angular jerk): the keys of a "# limits:" line and,
+/// after "--", the options.
+inline constexpr const char* kLimitNames[kLimitCount] = {"max-speed",         "max-accel", "max-angular-speed",
+                                                         "max-angular-accel", "max-jerk",  "max-angular-jerk"};
 /// Range of an accepted limit value (SI units: m/s, m/s^2, rad/s, rad/s^2).
 inline constexpr double kMinLimit = 1e-6;
 inline constexpr double kMaxLimit = 1e6;
@@ -66,7 +71,7 @@ bool parse_waypoint_csv(std::string_view text, const std::string& path, Waypoint
 /// Fills the limits that are NaN from the file's "# limits: key=value ..." comment lines
 /// (keys kLimitNames, values within [kMinLimit, kMaxLimit]); false with `error` when a line
 /// is malformed.
-bool limits_from_comments(const WaypointFile& file, double (&limits)[4], InputError& error);
+bool limits_from_comments(const WaypointFile& file, double (&limits)[kLimitCount], InputError& error);
 
 /// Turns a trajectory validation failure into an InputError naming the file line.
 InputError describe_status(const WaypointFile& file, const Status& status);
