@@ -243,7 +243,7 @@ struct Summary {
 constexpr const char* kOutputNames[] = {"trajectory.csv",      "joints.csv",          "plots.gp",
                                         "orientation.png",     "translation.png",     "angular_velocity.png",
                                         "linear_velocity.png", "joint_positions.png", "joint_velocities.png",
-                                        "tracking_error.png",  "speed_factor.png"};
+                                        "joint_accelerations.png", "tracking_error.png", "speed_factor.png"};
 
 struct SimOutputs {
   AtomicOutputFile trajectory;
@@ -366,6 +366,14 @@ bool write_plots(const std::string& dir, const std::string& name) {
                "set ylabel 'dphi/dt (rad/s)'\nplot ",
                title.c_str(), limits.velocity(0), limits.velocity(2), limits.velocity(4), limits.velocity(5));
   for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(gp, "%sjoints u 1:%d w l lw 2 t 'joint %d'", i ? ", " : "", 9 + i, i + 1);
+  // The joint acceleration commands: steps at the parabolic profile's blend boundaries (cut to
+  // ramps by the jerk limit), smooth with --profile c2.
+  std::fprintf(gp, "\nset output 'joint_accelerations.png'\nset title '%s: joint acceleration commands "
+               "(limits +-%.2f, %.2f, %.2f, %.2f rad/s^2: joints 1-2, 3-4, 5, 6-7)'\n"
+               "set ylabel 'd2phi/dt2 (rad/s^2)'\nplot ",
+               title.c_str(), limits.acceleration(0), limits.acceleration(2), limits.acceleration(4),
+               limits.acceleration(5));
+  for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(gp, "%sjoints u 1:%d w l lw 2 t 'joint %d'", i ? ", " : "", 16 + i, i + 1);
   std::fprintf(gp,
                "\nset output 'tracking_error.png'\nset title '%s: tracking error'\n"
                "set ylabel 'position error (mm)'\nset y2label 'orientation error (mrad)'\n"

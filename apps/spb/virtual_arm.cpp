@@ -223,8 +223,7 @@ int virtual_arm_main(int argc, char** argv) {
     }
     if (std::strcmp(a, "--mode-delay-ms") == 0) {
       double ms = 0.0;
-      const char* e = nullptr;
-      if (!parse_number(v, ms, &e) || *e != '\0' || ms > 10000.0) return bad("expected 0..10000 ms");
+      if (!parse_decimal_in(v, 0.0, 10000.0, ms)) return bad("expected 0..10000 ms");
       config.mode_delay = std::chrono::duration_cast<hal::Nanoseconds>(std::chrono::duration<double, std::milli>(ms));
       continue;
     }

@@ -87,15 +87,18 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   check_file(file);
   if (!file.has_times) {
-    double limits[4];
+    double limits[app::kLimitCount];
     for (double& l : limits) l = std::numeric_limits<double>::quiet_NaN();
     if (!app::limits_from_comments(file, limits, error)) {
       check_message(error);
       return 0;
     }
-    for (const double l : limits) {
-      if (std::isnan(l)) return 0;
-      check(l >= app::kMinLimit && l <= app::kMaxLimit);
+    for (int k = 0; k < app::kLimitCount; ++k) {
+      if (std::isnan(limits[k])) {
+        if (k < app::kRequiredLimits) return 0;
+        continue;
+      }
+      check(limits[k] >= app::kMinLimit && limits[k] <= app::kMaxLimit);
     }
     if (file.waypoints.size() > static_cast<std::size_t>(kCapacity)) return 0;
     std::vector<spb::PoseWaypoint<double>> poses(file.waypoints.size());
