@@ -143,7 +143,9 @@ struct TrackingOutput {
   JointVector velocity = JointVector::Zero();      ///< joint velocity command (rad/s)
   JointVector acceleration = JointVector::Zero();  ///< its change over this cycle / period (rad/s^2)
   JointVector position = JointVector::Zero();      ///< the command integrated (rad), for ip drives
-  Sample<Scalar> reference{};  ///< the reference used (real time: sigma-scaled derivatives)
+  Sample<Scalar> reference = detail::rest_sample<Scalar>(Eigen::Matrix<Scalar, 3, 1>::Zero(),
+                                                         Eigen::Quaternion<Scalar>::Identity(), Region::Hold, -1);
+  ///< the reference used (real time: sigma-scaled derivatives)
   Scalar clock_time{};         ///< tau: trajectory time of the reference (s)
   Scalar sigma{};              ///< speed factor d(tau)/dt
   Scalar sigma_rate{};         ///< d(sigma)/dt (1/s)
