@@ -149,14 +149,23 @@ TEST(JointMove, NearThePositionLimitsTheMoveStaysInside) {
 TEST(JointMove, TheDurationIsTheClosedFormMinimumTimeOfTheSlowestJoint) {
   const Bounds<double> b;
   const Vector7<double> start = Vector7<double>::Zero();
-  // Joint 2 alone, a long move: V J < A^2 for the LWA4D, so T = D/V + 2 sqrt(V/J).
+  // Joint 2 alone, a long move: the velocity bound is reached; with V J >= A^2 (the LWA4D's
+  // defaults) the acceleration bound too, T = D/V + V/A + A/J, else T = D/V + 2 sqrt(V/J).
   Vector7<double> target = Vector7<double>::Zero();
   target(2) = 2.0;
   spb::JointMove<7, double> move;
   ASSERT_TRUE(move.plan(start, target, b.limits, b.acceleration, b.jerk).ok());
   const double v = b.limits.velocity(2);
   const double j = b.jerk(2);
-  EXPECT_NEAR(move.duration(), 2.0 / v + 2.0 * std::sqrt(v / j), 1e-12);
+  const double a2 = b.acceleration(2);
+  const double expected = v * j >= a2 * a2 ? 2.0 / v + v / a2 + a2 / j : 2.0 / v + 2.0 * std::sqrt(v / j);
+  EXPECT_NEAR(move.duration(), expected, 1e-12);
+  // The other regime, with a low jerk bound: V J < A^2, T = D/V + 2 sqrt(V/J).
+  Bounds<double> soft = b;
+  soft.jerk(2) = 0.5 * a2 * a2 / v;
+  ASSERT_TRUE(move.plan(start, target, soft.limits, soft.acceleration, soft.jerk).ok());
+  EXPECT_NEAR(move.duration(), 2.0 / v + 2.0 * std::sqrt(v / soft.jerk(2)), 1e-12);
+  ASSERT_TRUE(move.plan(start, target, b.limits, b.acceleration, b.jerk).ok());
   EXPECT_EQ(move.slowest_joint(), 2);
   // With a high velocity bound the acceleration bound is reached: T = D/V + V/A + A/J.
   Bounds<double> fast = b;
