@@ -20,11 +20,13 @@ double number_after(const std::string& text, const std::string& key) {
 }
 
 TEST(Move, TheSimulatedArmArrivesWithinItsLimitsInTheMinimumTime) {
-  // Joint 3 over 90 degrees is the slowest: T = D / V + 2 sqrt(V / J), J = 2.65 / 0.2.
+  // Joint 3 over 90 degrees is the slowest and reaches its velocity and acceleration bounds
+  // (V J >= A^2 with the LWA4D's jerk default J = A / 0.05 s): T = D / V + V / A + A / J.
   const auto r = run_command(spb_program() + " move --from-deg 10,20,-45,30,0,0,5 --deg 10,-5,45,60,20,30,-40");
   ASSERT_EQ(r.exit_status, 0) << r.out << r.err;
   const double v = 0.419;
-  const double expected = (M_PI / 2) / v + 2 * std::sqrt(v / (2.65 / 0.2));
+  const double a = 2.65;
+  const double expected = (M_PI / 2) / v + v / a + a / (a / 0.05);
   EXPECT_NEAR(number_after(r.out, "spb move: "), expected, 1e-3) << r.out;
   EXPECT_NE(r.out.find("set by joint 3"), std::string::npos) << r.out;
   EXPECT_LT(number_after(r.out, "final position error "), 1e-9) << r.out;
