@@ -31,7 +31,7 @@ using spb::port::cortex_m::SysTickClock;
 using spb::port::cortex_m::TextLine;
 
 constexpr std::uint32_t kCoreHz = 25'000'000U;  // mps2-an386 / mps2-an500 SYSCLK
-constexpr std::uint32_t kCycles = 500;
+constexpr std::uint32_t kCycles = 1500;
 constexpr double kMaxPositionError = 1e-3;       // m, worst tracking error accepted
 constexpr double kMaxOrientationError = 5e-3;    // rad
 
@@ -102,8 +102,9 @@ bool arm_at_rest(Demo<Scalar>&, spb::CycleContext&) {
   return true;
 }
 
-// Four waypoints around the nominal flange pose: 1 cm moves and 0.05 rad turns in 0.45 s,
-// within the LWA4D's joint velocity limits.
+// Four waypoints around the nominal flange pose: 1 cm moves and 0.05 rad turns 0.4 s apart
+// with 0.2 s blends, within the LWA4D's joint limits (blends much shorter than the 0.05 s in
+// which the jerk limit builds up an acceleration cannot be followed on the path).
 template <class Scalar>
 spb::Status plan(Demo<Scalar>& demo) {
   using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
@@ -117,8 +118,8 @@ spb::Status plan(Demo<Scalar>& demo) {
   spb::Waypoint<Scalar> waypoints[4];
   for (int i = 0; i < 4; ++i) {
     auto& w = waypoints[i];
-    w.t = Scalar(0.15) * static_cast<Scalar>(i);
-    w.tb = Scalar(0.05);
+    w.t = Scalar(0.4) * static_cast<Scalar>(i);
+    w.tb = Scalar(0.2);
     w.x = home.x + moves[i];
     w.q = (spb::from_rotation_vector<Scalar>(turns[i]) * home.q).normalized();
   }
