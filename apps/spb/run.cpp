@@ -21,6 +21,7 @@
 #include <memory>
 #include <numbers>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -103,6 +104,8 @@ Options:
   --log FILE      write one CSV line per cycle (from a non-real-time thread)
   --speed F       initial operator speed factor in [0, 1] (default 1)
   --late-cycles N a release more than N periods late stops the run (default 20)
+  --max-error M,RAD  tracking error that stops the run on the path as out of reach
+                  (default 0.005,0.05)
 
 Prints at exit: how it ended, cycles, overruns and skipped releases, release jitter and
 execution time (min/p50/p99/max, 1 us bins, exact max), telemetry records written and dropped.
@@ -124,6 +127,8 @@ struct RunOptions {
   std::uint32_t stop_after_overruns = 0;
   double speed = 1.0;
   std::uint32_t late_cycles = 20;
+  double max_position_error = 0.005;    // m
+  double max_orientation_error = 0.05;  // rad
 };
 
 bool parse_number(const char* text, double& value) { return parse_decimal(text, value) == NumberStatus::Ok; }
@@ -192,6 +197,14 @@ int parse_options(int argc, char** argv, RunOptions& opt) {
         return usage_error("--speed needs a factor from 0 to 1, got", argv[i]);
       }
       opt.speed = number;
+    } else if (a == "--max-error" && has_value) {
+      const std::string v = argv[++i];
+      const std::size_t comma = v.find(',');
+      if (comma == std::string::npos ||
+          !parse_decimal_in(std::string_view(v).substr(0, comma), 1e-6, 1.0, opt.max_position_error) ||
+          !parse_decimal_in(std::string_view(v).substr(comma + 1), 1e-6, 3.0, opt.max_orientation_error)) {
+        return usage_error("--max-error needs M,RAD (metres up to 1, radians up to 3), got", argv[i]);
+      }
     } else if (a == "--late-cycles" && has_value) {
       if (!parse_number(argv[++i], number) || number < 1.0 || number > 1000.0 || number != std::floor(number)) {
         return usage_error("--late-cycles needs a whole number from 1 to 1000, got", argv[i]);
@@ -645,6 +658,8 @@ int run_main(int argc, char** argv) {
   cycle_config.period = kPeriod;
   cycle_config.stale_limit = run_drives.stale_cycles();
   cycle_config.late_cycles = opt.late_cycles;
+  cycle_config.max_position_error = opt.max_position_error;
+  cycle_config.max_orientation_error = opt.max_orientation_error;
   if (const Status s = cycle->configure(cycle_config, {}, limits, nominal); !s.ok()) {
     std::fprintf(stderr, "spb run: tracking cycle configuration: %s\n", to_string(s.error()));
     drives.disable();
