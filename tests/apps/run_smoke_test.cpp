@@ -128,17 +128,20 @@ TEST(RunSmoke, AHalfSecondStallEndsInTheSafeStopWithItsReason) {
   const std::string text = spb::test::read_file(out);
   EXPECT_NE(text.find("ended: late cycle"), std::string::npos) << text;
   EXPECT_NE(text.find("drives disabled"), std::string::npos) << text;
-  // The reference (trajectory clock, column tau) never jumps: at most one period per cycle.
+  // The reference (trajectory clock, column tau) never jumps: at most one period per release
+  // since the last logged cycle (column cycle), and never the 0.5 s of the stall.
   const std::vector<std::string> rows = spb::test::lines(spb::test::read_file(log));
   double last_tau = -1.0;
+  double last_cycle = 0.0;
   double worst = 0.0;
   for (std::size_t i = 1; i < rows.size(); ++i) {
     const std::vector<double> v = spb::test::numbers(rows[i]);
     ASSERT_GE(v.size(), 31U);
-    if (last_tau >= 0.0) worst = std::max(worst, v[28] - last_tau);
+    if (last_tau >= 0.0) worst = std::max(worst, (v[28] - last_tau) - 0.001 * (v[0] - last_cycle));
     last_tau = v[28];
+    last_cycle = v[0];
   }
-  EXPECT_LE(worst, 0.001 + 1e-6);  // tau written with 9 significant digits
+  EXPECT_LE(worst, 1e-6);  // tau written with 9 significant digits
 }
 
 TEST(RunSmoke, OperatorCommandsOnStandardInputPauseResumeAndStop) {

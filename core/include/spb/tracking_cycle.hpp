@@ -28,7 +28,9 @@
 //    output, late cycle, or abort() by the executive): the defined stop of safe_stop.hpp, the
 //    last command ramped to zero keeping its direction (through the filter: jerk-bounded), then
 //    disable; a drive fault disables at once.
-// The clock time advances only per executed update(): a late release never makes it jump.
+// The clock time advances per executed update() by the releases since the last one (skipped
+// releases within the late window pass, as the drives' time does); a later release stops, so
+// the reference never jumps ahead.
 //
 // No heap, no exceptions, O(1) per cycle (amortised, the envelope), real-time safe; float and
 // double.
@@ -240,6 +242,7 @@ class TrackingCycle {
   Scalar rate_bound_ = Scalar(1);
   Scalar rate_change_bound_ = Scalar(1);
   Scalar hold_left_ = Scalar(0);
+  Scalar dt_ = Scalar(0.001);
   TrackingState state_ = TrackingState::Stopped;
   Phase phase_ = Phase::Done;
   StopReason reason_ = StopReason::None;
@@ -389,6 +392,10 @@ void TrackingCycle<Dofs, Scalar, Path>::update(const Input& in, Output& out) noe
   }
   const bool late = in.cycle > last_cycle_ + config_.late_cycles ||
                     !(in.lateness <= static_cast<Scalar>(config_.late_cycles) * config_.period);
+  // Time since the last executed cycle: releases skipped within the late window still pass
+  // (the drives move in real time); a longer gap stops, so the reference never jumps ahead.
+  const std::uint64_t gap = in.cycle > last_cycle_ && !late ? in.cycle - last_cycle_ : 1;
+  dt_ = config_.period * static_cast<Scalar>(gap);
   last_cycle_ = in.cycle;
   if (late) stop_in_joint_space(StopReason::LateCycle, in.cycle);
   if (phase_ != Phase::JointStop) {
@@ -424,7 +431,7 @@ void TrackingCycle<Dofs, Scalar, Path>::update(const Input& in, Output& out) noe
 // Steps 2-5 of the file comment, and the stop on the path.
 template <int Dofs, class Scalar, class Path>
 void TrackingCycle<Dofs, Scalar, Path>::track(const Input& in, Output& out) noexcept {
-  const Scalar dt = config_.period;
+  const Scalar dt = dt_;
   const Sample<Scalar> path = path_->template evaluate<Eval::Acceleration>(clock_.time(), cursor_);
   out.reference = clock_.in_real_time(path);
   out.clock_time = clock_.time();
@@ -569,10 +576,10 @@ void TrackingCycle<Dofs, Scalar, Path>::finish(const Input& in, Output& out) noe
     out.disable = true;
   } else {
     const JointVector position = in.valid && in.position.allFinite() ? in.position : position_command_;
-    out.filtered_joints = filter_.step(action.command, position, limits_, config_.period);
+    out.filtered_joints = filter_.step(action.command, position, limits_, dt_);
     out.velocity = filter_.velocity();
     out.acceleration = filter_.acceleration();
-    position_command_ += out.velocity * config_.period;
+    position_command_ += out.velocity * dt_;
     // The ramp has ended and the command is at most rest_speed: it goes out with the disable
     // (zeroing it here would be a step in acceleration).
     out.disable = action.disable && filter_.at_rest(config_.rest_speed);
