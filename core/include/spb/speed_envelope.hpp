@@ -53,7 +53,8 @@ class SpeedEnvelope {
     }
     grouping_ = true;
     group_start_ = tau;
-    insert(Entry{tau, c, joint});
+    const Entry first = {tau, c, joint};
+    insert(first);
   }
 
   /// The cap E(tau) on the speed factor now, at clock time `tau`; caps behind tau are dropped.
