@@ -41,7 +41,7 @@ class SpeedEnvelope {
   void push(Scalar tau, Scalar cap, std::int32_t joint) noexcept {
     const Scalar c = cap + k_ * tau;
     if (grouping_ && tau - group_start_ < span_) {
-      Entry& last = back();
+      Cap& last = back();
       last.tau = tau;
       if (c < last.c) {
         last.c = c;
@@ -53,7 +53,7 @@ class SpeedEnvelope {
     }
     grouping_ = true;
     group_start_ = tau;
-    const Entry first = {tau, c, joint};
+    const Cap first = {tau, c, joint};
     insert(first);
   }
 
@@ -74,16 +74,16 @@ class SpeedEnvelope {
   [[nodiscard]] int size() const noexcept { return size_; }
 
  private:
-  struct Entry {
+  struct Cap {
     Scalar tau;
     Scalar c;
     std::int32_t joint;
   };
 
-  void insert(Entry e) noexcept {
+  void insert(Cap e) noexcept {
     while (size_ > 0 && back().c >= e.c) --size_;
     if (size_ == Capacity) {
-      Entry& last = back();
+      Cap& last = back();
       if (last.c < e.c) {
         e.c = last.c;
         e.joint = last.joint;
@@ -94,11 +94,11 @@ class SpeedEnvelope {
     ++size_;
   }
 
-  Entry& at(int i) noexcept { return ring_[static_cast<std::size_t>((head_ + i) % Capacity)]; }
-  const Entry& at(int i) const noexcept { return ring_[static_cast<std::size_t>((head_ + i) % Capacity)]; }
-  Entry& back() noexcept { return at(size_ - 1); }
+  Cap& at(int i) noexcept { return ring_[static_cast<std::size_t>((head_ + i) % Capacity)]; }
+  const Cap& at(int i) const noexcept { return ring_[static_cast<std::size_t>((head_ + i) % Capacity)]; }
+  Cap& back() noexcept { return at(size_ - 1); }
 
-  std::array<Entry, static_cast<std::size_t>(Capacity)> ring_{};
+  std::array<Cap, static_cast<std::size_t>(Capacity)> ring_{};
   Scalar k_ = Scalar(1);
   Scalar span_ = Scalar(0);
   Scalar group_start_ = Scalar(0);
