@@ -170,7 +170,7 @@ TEST(SimClosedLoop, OutOfReachTargetStopsOnThePathAndSaysWhichWaypoint) {
 }
 
 TEST(SimClosedLoop, TheFig5FileCompletesOnThePathBySlowingDown) {
-  const SimRun run = simulate("sim_fig5_file", "'" + std::string(SPB_SOURCE_DIR) + "/examples/fig5.csv'");
+  const SimRun run = simulate("sim_fig5_file", "'" SPB_SOURCE_DIR "/examples/fig5.csv'");
   expect_tracking(run, 1e-3, 0.01);
   expect_joints_within_limits(run);
   EXPECT_LT(min_sigma(run), 0.9);
