@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "case_count.hpp"
 #include "spb/trajectory.hpp"
 
 namespace spb {
@@ -129,11 +130,12 @@ double stop_at_every_waypoint(const Problem& p) {
 constexpr double kRoundOff = 1e-9;
 
 // Number of random cases: `base` by default (sized for a Debug + AddressSanitizer build),
-// times SPB_TIMING_SCALE when that is set (e.g. SPB_TIMING_SCALE=10 in a release build).
+// times SPB_TIMING_SCALE when that is set (e.g. SPB_TIMING_SCALE=10 in a release build), and
+// the share SPB_TEST_CASES_PERCENT of that (case_count.hpp).
 int cases(int base) {
   const char* scale = std::getenv("SPB_TIMING_SCALE");
   const int k = scale != nullptr ? std::atoi(scale) : 1;
-  return base * std::max(k, 1);
+  return spb::test::case_count(base * std::max(k, 1));
 }
 
 TEST(TimeParameterization, RandomSetsRespectLimitsAndAreTight) {

@@ -80,8 +80,10 @@ TEST(TrajectoryC2, RepeatedAndIdenticalWaypoints) {
   for (double t = -0.5; t <= 3.5; t += 0.01) {
     const Sample<double> s = tr.sample(t);
     EXPECT_LT((s.q.coeffs() - q.coeffs()).norm(), 1e-15) << t;
+    // Round-off only: with fused multiply-add (aarch64) q^-1 q leaves ~1e-16 rad, which the
+    // derivatives divide by up to t_b^3.
     EXPECT_LE(s.omega.norm() + s.alpha.norm() + s.angular_jerk.norm() + s.v.norm() + s.a.norm() + s.jerk.norm(),
-              1e-15)
+              1e-13)
         << t;
   }
   check_c2(same, "C2, identical waypoints");

@@ -75,7 +75,9 @@ struct Tolerances {
   /// Relative error of the jerks against a numeric derivative of the accelerations (one more
   /// level of round-off amplification than the others; in float that leaves only a coarse
   /// check, and trajectory_c2_test compares the float jerks with the double ones instead).
-  double jerk_derivative = kFloat ? 5e-1 : 1e-5;
+  /// In double the worst of ~10^6 samples is 1e-5 without fused multiply-add and 7e-5 with it
+  /// (aarch64, x86 -mfma): the limit of the numeric derivative; a wrong formula shows at O(1).
+  double jerk_derivative = kFloat ? 5e-1 : 2e-4;
   double fd_step = kFloat ? 2e-3 : 1e-4;          ///< s, largest finite-difference step
   /// Round-off floor of omega (rad) and alpha (rad s) errors: divided by the shortest blend
   /// tb_min (omega) or tb_min^2 (alpha), because rounding of q (~eps) becomes eps/tb in omega

@@ -12,6 +12,7 @@
 #include <random>
 #include <vector>
 
+#include "case_count.hpp"
 #include "trajectory_checks.hpp"
 
 namespace spb::test {
@@ -84,6 +85,10 @@ std::vector<Waypoint<Scalar>> random_waypoints(std::mt19937& rng) {
 
 template <int C, class Scalar>
 void run_random_trajectories(int trajectories, unsigned seed, const char* label, BlendProfile profile = BlendProfile::Parabolic) {
+  if (const int n = case_count(trajectories); n != trajectories) {
+    std::printf("[%s] SPB_TEST_CASES_PERCENT: %d of the %d trajectories\n", label, n, trajectories);
+    trajectories = n;
+  }
   std::mt19937 rng(seed);
   TrajectoryStats stats;
   if (std::is_same_v<Scalar, float>) stats.step_label = "2.5e-4 s";

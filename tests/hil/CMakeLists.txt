@@ -8,27 +8,15 @@
 # The timed tests (a 1 kHz CANopen master, `spb run` and `spb virtual-arm`) must keep their
 # rate on the emulated CPUs, which an ASan build cannot (about 1 ms per control cycle under
 # QEMU without KVM). Outside a Release build they are therefore built, with the `spb` they
-# start, in a Release sub-build by the test hil_release_build (a fixture), and run from there.
+# start, in the Release sub-build of tests/CMakeLists.txt (fixture spb_release) and run from
+# there.
 set(timed canopen_master_test run_canopen_test)
-set(release_dir ${CMAKE_CURRENT_BINARY_DIR}/release)
-if(NOT CMAKE_BUILD_TYPE STREQUAL "Release")
-  set(targets spb)
-  foreach(stem ${timed})
-    list(APPEND targets hil_${stem})
-  endforeach()
-  list(JOIN targets " " targets)
-  add_test(NAME hil_release_build
-    COMMAND sh -c "${CMAKE_COMMAND} -S ${PROJECT_SOURCE_DIR} -B ${release_dir} -DCMAKE_BUILD_TYPE=Release \\
-      -DSPB_BUILD_BENCH=OFF >/dev/null && ${CMAKE_COMMAND} --build ${release_dir} -j2 --target ${targets}")
-  set_tests_properties(hil_release_build PROPERTIES LABELS hil FIXTURES_SETUP hil_release TIMEOUT 1800)
-endif()
-
 file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(source ${tests})
   get_filename_component(stem ${source} NAME_WE)
   set(name hil_${stem})
   if(stem IN_LIST timed AND NOT CMAKE_BUILD_TYPE STREQUAL "Release")
-    set(binary ${release_dir}/tests/hil/${name})
+    set(binary ${SPB_RELEASE_DIR}/tests/hil/${name})
   else()
     add_executable(${name} ${source})
     target_link_libraries(${name} PRIVATE spb_port_linux spb_test_support GTest::gtest GTest::gtest_main)
@@ -43,6 +31,6 @@ foreach(source ${tests})
   set_tests_properties(${name} PROPERTIES LABELS hil TIMEOUT 1000 SKIP_RETURN_CODE 77
     RESOURCE_LOCK spb_vm RUN_SERIAL TRUE)
   if(stem IN_LIST timed AND NOT CMAKE_BUILD_TYPE STREQUAL "Release")
-    set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED hil_release)
+    set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED spb_release)
   endif()
 endforeach()

@@ -97,24 +97,7 @@ class Chain {
   }
 
   /// Forward kinematics and Jacobian in one pass (cheaper than both calls). Real-time safe.
-  void kinematics(const JointVector& phi, Pose<Scalar>& pose, Jacobian& j) const noexcept {
-    std::array<Vector3, static_cast<std::size_t>(Dofs)> axis;
-    std::array<Vector3, static_cast<std::size_t>(Dofs)> origin;
-    Frame<Scalar> f = base_;
-    for (int i = 0; i < Dofs; ++i) {
-      const auto k = static_cast<std::size_t>(i);
-      axis[k] = f.rotation.col(2);
-      origin[k] = f.translation;
-      f = compose(f, link(i, phi(i)));
-    }
-    f = compose(f, tool_);
-    for (int i = 0; i < Dofs; ++i) {
-      const auto k = static_cast<std::size_t>(i);
-      j.template block<3, 1>(0, i) = axis[k].cross(f.translation - origin[k]);
-      j.template block<3, 1>(3, i) = axis[k];
-    }
-    pose = to_pose(f);
-  }
+  void kinematics(const JointVector& phi, Pose<Scalar>& pose, Jacobian& j) const noexcept;
 
  private:
   static Frame<Scalar> compose(const Frame<Scalar>& a, const Frame<Scalar>& b) noexcept {
@@ -156,5 +139,29 @@ class Chain {
   std::array<Scalar, static_cast<std::size_t>(Dofs)> cos_alpha_{};
   std::array<Scalar, static_cast<std::size_t>(Dofs)> sin_alpha_{};
 };
+
+template <int Dofs, class Scalar>
+void Chain<Dofs, Scalar>::kinematics(const JointVector& phi, Pose<Scalar>& pose, Jacobian& j) const noexcept {
+  std::array<Vector3, static_cast<std::size_t>(Dofs)> axis;
+  std::array<Vector3, static_cast<std::size_t>(Dofs)> origin;
+  Frame<Scalar> f = base_;
+  for (int i = 0; i < Dofs; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    axis[k] = f.rotation.col(2);
+    origin[k] = f.translation;
+    f = compose(f, link(i, phi(i)));
+  }
+  f = compose(f, tool_);
+  for (int i = 0; i < Dofs; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    j.template block<3, 1>(0, i) = axis[k].cross(f.translation - origin[k]);
+    j.template block<3, 1>(3, i) = axis[k];
+  }
+  pose = to_pose(f);
+}
+
+/// The LWA4D (7 joints) instantiations are compiled once in core/src/control.cpp.
+extern template class Chain<7, double>;
+extern template class Chain<7, float>;
 
 }  // namespace spb

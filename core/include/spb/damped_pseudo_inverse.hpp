@@ -49,25 +49,7 @@ class DampedPseudoInverse {
   /// Computes J+ of j with damping threshold s_min (> 0, same units as the singular values).
   /// Errors: InvalidArgument (s_min not > 0 or not finite), NonFinite (j or the result has a
   /// NaN/inf; the stored result is then zero).
-  Status compute(const Input& j, Scalar s_min) noexcept {
-    using std::isfinite;
-    result_.setZero();
-    singular_values_.setZero();
-    damped_ = false;
-    method_ = Method::None;
-    if (!(s_min > Scalar(0)) || !isfinite(s_min)) return Status(Error::InvalidArgument);
-    if (!j.allFinite()) return Status(Error::NonFinite);
-    Matrix6 jjt;
-    jjt.noalias() = j * j.transpose();
-    const Scalar s_min2 = s_min * s_min;
-    if (compute_undamped(j, jjt, s_min2)) {
-      method_ = Method::Undamped;
-      return Status();
-    }
-    result_.setZero();
-    singular_values_.setZero();
-    return compute_eigen(j, jjt, s_min2);
-  }
+  Status compute(const Input& j, Scalar s_min) noexcept;
 
   /// The damped pseudo-inverse of the last successful compute() (zero after an error).
   [[nodiscard]] const Output& matrix() const noexcept { return result_; }
@@ -258,5 +240,30 @@ class DampedPseudoInverse {
   bool damped_ = false;
   Method method_ = Method::None;
 };
+
+template <int Cols, class Scalar>
+Status DampedPseudoInverse<Cols, Scalar>::compute(const Input& j, Scalar s_min) noexcept {
+  using std::isfinite;
+  result_.setZero();
+  singular_values_.setZero();
+  damped_ = false;
+  method_ = Method::None;
+  if (!(s_min > Scalar(0)) || !isfinite(s_min)) return Status(Error::InvalidArgument);
+  if (!j.allFinite()) return Status(Error::NonFinite);
+  Matrix6 jjt;
+  jjt.noalias() = j * j.transpose();
+  const Scalar s_min2 = s_min * s_min;
+  if (compute_undamped(j, jjt, s_min2)) {
+    method_ = Method::Undamped;
+    return Status();
+  }
+  result_.setZero();
+  singular_values_.setZero();
+  return compute_eigen(j, jjt, s_min2);
+}
+
+/// The LWA4D (7 joints) instantiations are compiled once in core/src/control.cpp.
+extern template class DampedPseudoInverse<7, double>;
+extern template class DampedPseudoInverse<7, float>;
 
 }  // namespace spb

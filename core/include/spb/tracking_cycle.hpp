@@ -243,6 +243,7 @@ class TrackingCycle {
   Scalar rate_change_bound_ = Scalar(1);
   Scalar hold_left_ = Scalar(0);
   Scalar dt_ = Scalar(0.001);
+  std::uint64_t gap_ = 1;  // releases since the last executed cycle (dt_ = gap_ periods)
   TrackingState state_ = TrackingState::Stopped;
   Phase phase_ = Phase::Done;
   StopReason reason_ = StopReason::None;
@@ -394,8 +395,8 @@ void TrackingCycle<Dofs, Scalar, Path>::update(const Input& in, Output& out) noe
                     !(in.lateness <= static_cast<Scalar>(config_.late_cycles) * config_.period);
   // Time since the last executed cycle: releases skipped within the late window still pass
   // (the drives move in real time); a longer gap stops, so the reference never jumps ahead.
-  const std::uint64_t gap = in.cycle > last_cycle_ && !late ? in.cycle - last_cycle_ : 1;
-  dt_ = config_.period * static_cast<Scalar>(gap);
+  gap_ = in.cycle > last_cycle_ && !late ? in.cycle - last_cycle_ : 1;
+  dt_ = config_.period * static_cast<Scalar>(gap_);
   last_cycle_ = in.cycle;
   if (late) stop_in_joint_space(StopReason::LateCycle, in.cycle);
   if (phase_ != Phase::JointStop) {
@@ -453,7 +454,10 @@ void TrackingCycle<Dofs, Scalar, Path>::track(const Input& in, Output& out) noex
   const bool holding = phase_ != Phase::Track || paused_;
   state_ = phase_ != Phase::Track ? TrackingState::Stopping : paused_ ? TrackingState::Paused : TrackingState::Running;
   const Scalar target = holding ? Scalar(0) : std::min(speed_, cap_);
-  clock_.advance(target, -rate_bound_, rate_bound_, rate_change_bound_, dt);
+  // One clock step per period, also over skipped releases: sigma then follows the same
+  // discrete law (and stays at or under its target) however late the cycle runs.
+  for (std::uint64_t k = 0; k < gap_; ++k)
+    clock_.advance(target, -rate_bound_, rate_bound_, rate_change_bound_, config_.period);
 
   JointVector want = command_.velocity;
   if (phase_ == Phase::Hold && clock_.sigma() <= Scalar(0) && clock_.rate() == Scalar(0)) {

@@ -83,22 +83,7 @@ class WorkspaceController {
   /// Sets gains, joint limits and the null-space target phi0 (rad). Errors: NonFinite,
   /// InvalidArgument (k_x < 0, k_phi < 0, s_min <= 0, period <= 0), InfeasibleLimits
   /// (JointLimits::validate(); index = joint). On error the previous configuration is kept.
-  Status configure(const Config& config, const Limits& limits, const JointVector& nominal) noexcept {
-    using std::isfinite;
-    if (!isfinite(config.k_x) || !isfinite(config.k_phi) || !isfinite(config.s_min) ||
-        !isfinite(config.period) || !nominal.allFinite()) {
-      return Status(Error::NonFinite);
-    }
-    if (config.k_x < Scalar(0) || config.k_phi < Scalar(0) || !(config.s_min > Scalar(0)) ||
-        !(config.period > Scalar(0))) {
-      return Status(Error::InvalidArgument);
-    }
-    if (const Status s = limits.validate(); !s.ok()) return s;
-    config_ = config;
-    limits_ = limits;
-    nominal_ = nominal;
-    return Status();
-  }
+  Status configure(const Config& config, const Limits& limits, const JointVector& nominal) noexcept;
 
   [[nodiscard]] const Config& config() const noexcept { return config_; }
   [[nodiscard]] const Limits& limits() const noexcept { return limits_; }
@@ -110,63 +95,7 @@ class WorkspaceController {
   /// `phi` (rad) give `out` (see Command). Errors: NonFinite (a NaN/inf in ref or phi or in
   /// the result; out.velocity is then zero), NotUnitQuaternion (|ref.q| off 1 by > 1e-3;
   /// zero command). Real-time safe, no heap.
-  Status step(const Sample<Scalar>& ref, const JointVector& phi, Command& out) noexcept {
-    out = Command{};
-    if (!phi.allFinite() || !ref.x.allFinite() || !ref.q.coeffs().allFinite() ||
-        !ref.v.allFinite() || !ref.omega.allFinite()) {
-      return Status(Error::NonFinite);
-    }
-    using std::abs;
-    const Scalar qn = ref.q.norm();
-    if (abs(qn - Scalar(1)) > Scalar(1e-3)) return Status(Error::NotUnitQuaternion);
-    const Eigen::Quaternion<Scalar> q_r(ref.q.coeffs() / qn);
-
-    typename Chain<Dofs, Scalar>::Jacobian j;
-    chain_.kinematics(phi, out.pose, j);
-    if (const Status s = pinv_.compute(j, config_.s_min); !s.ok()) return fail(out, s);
-    const Eigen::Matrix<Scalar, Dofs, 6>& j_plus = pinv_.matrix();
-    out.min_singular_value = pinv_.singular_values()(5);
-    out.damped = pinv_.damped();
-
-    out.error.template head<3>() = out.pose.x - ref.x;
-    out.error.template tail<3>() = rotation_vector<Scalar>(out.pose.q * q_r.conjugate());
-    out.position_error = out.error.template head<3>().norm();
-    out.orientation_error = out.error.template tail<3>().norm();
-
-    Vector6 twist;
-    twist << ref.v, ref.omega;
-    const JointVector dphi = phi - nominal_;
-    JointVector cmd = j_plus * (twist - config_.k_x * out.error);
-    cmd.noalias() -= config_.k_phi * (dphi - j_plus * (j * dphi));
-    if (!cmd.allFinite()) return fail(out, Status(Error::NonFinite));
-    if (!config_.limit_command) {
-      out.velocity = cmd;
-      return Status();
-    }
-
-    Scalar scale = Scalar(1);
-    for (int i = 0; i < Dofs; ++i) {
-      const Scalar m = abs(cmd(i));
-      if (m * scale > limits_.velocity(i)) scale = limits_.velocity(i) / m;
-    }
-    if (scale < Scalar(1)) {
-      cmd *= scale;
-      out.velocity_scale = scale;
-      out.velocity_scaled = true;
-    }
-
-    for (int i = 0; i < Dofs; ++i) {
-      const Scalar hi = std::max(Scalar(0), (limits_.upper(i) - phi(i)) / config_.period);
-      const Scalar lo = std::min(Scalar(0), (limits_.lower(i) - phi(i)) / config_.period);
-      if (cmd(i) > hi || cmd(i) < lo) {
-        cmd(i) = cmd(i) > hi ? hi : lo;
-        out.limited_joints |= std::uint32_t{1} << static_cast<unsigned>(i);
-        out.position_limited = true;
-      }
-    }
-    out.velocity = cmd;
-    return Status();
-  }
+  Status step(const Sample<Scalar>& ref, const JointVector& phi, Command& out) noexcept;
 
  private:
   static Status fail(Command& out, Status s) noexcept {
@@ -180,6 +109,83 @@ class WorkspaceController {
   Limits limits_{};
   JointVector nominal_ = JointVector::Zero();
 };
+
+template <int Dofs, class Scalar>
+Status WorkspaceController<Dofs, Scalar>::configure(const Config& config, const Limits& limits, const JointVector& nominal) noexcept {
+  using std::isfinite;
+  if (!isfinite(config.k_x) || !isfinite(config.k_phi) || !isfinite(config.s_min) ||
+      !isfinite(config.period) || !nominal.allFinite()) {
+    return Status(Error::NonFinite);
+  }
+  if (config.k_x < Scalar(0) || config.k_phi < Scalar(0) || !(config.s_min > Scalar(0)) ||
+      !(config.period > Scalar(0))) {
+    return Status(Error::InvalidArgument);
+  }
+  if (const Status s = limits.validate(); !s.ok()) return s;
+  config_ = config;
+  limits_ = limits;
+  nominal_ = nominal;
+  return Status();
+}
+
+template <int Dofs, class Scalar>
+Status WorkspaceController<Dofs, Scalar>::step(const Sample<Scalar>& ref, const JointVector& phi, Command& out) noexcept {
+  out = Command{};
+  if (!phi.allFinite() || !ref.x.allFinite() || !ref.q.coeffs().allFinite() ||
+      !ref.v.allFinite() || !ref.omega.allFinite()) {
+    return Status(Error::NonFinite);
+  }
+  using std::abs;
+  const Scalar qn = ref.q.norm();
+  if (abs(qn - Scalar(1)) > Scalar(1e-3)) return Status(Error::NotUnitQuaternion);
+  const Eigen::Quaternion<Scalar> q_r(ref.q.coeffs() / qn);
+
+  typename Chain<Dofs, Scalar>::Jacobian j;
+  chain_.kinematics(phi, out.pose, j);
+  if (const Status s = pinv_.compute(j, config_.s_min); !s.ok()) return fail(out, s);
+  const Eigen::Matrix<Scalar, Dofs, 6>& j_plus = pinv_.matrix();
+  out.min_singular_value = pinv_.singular_values()(5);
+  out.damped = pinv_.damped();
+
+  out.error.template head<3>() = out.pose.x - ref.x;
+  out.error.template tail<3>() = rotation_vector<Scalar>(out.pose.q * q_r.conjugate());
+  out.position_error = out.error.template head<3>().norm();
+  out.orientation_error = out.error.template tail<3>().norm();
+
+  Vector6 twist;
+  twist << ref.v, ref.omega;
+  const JointVector dphi = phi - nominal_;
+  JointVector cmd = j_plus * (twist - config_.k_x * out.error);
+  cmd.noalias() -= config_.k_phi * (dphi - j_plus * (j * dphi));
+  if (!cmd.allFinite()) return fail(out, Status(Error::NonFinite));
+  if (!config_.limit_command) {
+    out.velocity = cmd;
+    return Status();
+  }
+
+  Scalar scale = Scalar(1);
+  for (int i = 0; i < Dofs; ++i) {
+    const Scalar m = abs(cmd(i));
+    if (m * scale > limits_.velocity(i)) scale = limits_.velocity(i) / m;
+  }
+  if (scale < Scalar(1)) {
+    cmd *= scale;
+    out.velocity_scale = scale;
+    out.velocity_scaled = true;
+  }
+
+  for (int i = 0; i < Dofs; ++i) {
+    const Scalar hi = std::max(Scalar(0), (limits_.upper(i) - phi(i)) / config_.period);
+    const Scalar lo = std::min(Scalar(0), (limits_.lower(i) - phi(i)) / config_.period);
+    if (cmd(i) > hi || cmd(i) < lo) {
+      cmd(i) = cmd(i) > hi ? hi : lo;
+      out.limited_joints |= std::uint32_t{1} << static_cast<unsigned>(i);
+      out.position_limited = true;
+    }
+  }
+  out.velocity = cmd;
+  return Status();
+}
 
 /// A reference that holds `pose` at rest (zero twist and acceleration, Region::Hold, index 0),
 /// for WorkspaceController::step(). Real-time safe.
