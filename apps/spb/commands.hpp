@@ -12,5 +12,6 @@ int sim_main(int argc, char** argv);
 int virtual_arm_main(int argc, char** argv);
 int run_main(int argc, char** argv);
 int move_main(int argc, char** argv);
+int check_main(int argc, char** argv);
 
 }  // namespace spb::app

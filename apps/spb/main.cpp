@@ -15,6 +15,7 @@ struct Command {
 
 constexpr Command kCommands[] = {
     {"plan", spb::app::plan_main, "sample a waypoint file into a trajectory CSV"},
+    {"check", spb::app::check_main, "pre-flight of a task on the LWA4D model: joint needs against limits, reach"},
     {"sim", spb::app::sim_main, "closed-loop kinematic LWA4D simulation with summary and plots"},
     {"virtual-arm", spb::app::virtual_arm_main, "PRL+-like CiA 402 drives on a CAN interface, with fault injection"},
     {"run", spb::app::run_main, "real-time 1 kHz loop: trajectory, controller, drives, safe stop"},

@@ -22,6 +22,7 @@
 #include "spb/lwa4d.hpp"
 #include "spb/port/sim/kinematic_arm.hpp"
 #include "spb/printable.hpp"
+#include "spb/sim_loop.hpp"
 #include "spb/strict_number.hpp"
 #include "spb/tasks.hpp"
 #include "spb/tracking_cycle.hpp"
@@ -30,9 +31,8 @@
 namespace spb::app {
 namespace {
 
-constexpr double kPeriod = 0.001;
-constexpr long long kPeriodNs = 1'000'000;
-using Cycle = TrackingCycle<kLwa4dDofs, double>;
+constexpr double kPeriod = kSimPeriod;
+using Cycle = SimCycle;
 
 constexpr const char* kSimHelp = R"(usage: spb sim (WAYPOINTS.csv | --task NAME) [--duration S] [--speed F]
                [--events LIST] [--out DIR] [--lag TAU] [--noise SIGMA] [--seed N]
@@ -75,14 +75,6 @@ Exit status: 0 the run ended on the path (completed or stopped by an event), 1 i
 another reason (out of reach, position limit, a fault) or a runtime failure (an output file that
 cannot be written), 2 invalid input or usage.
 )";
-
-constexpr double kMaxSimulatedTime = 24.0 * 3600.0;  // s, the longest run spb sim accepts
-
-struct SimEvent {
-  double time = 0.0;
-  OperatorCommand command = OperatorCommand::None;
-  double speed = 1.0;
-};
 
 struct SimOptions {
   std::string input;
@@ -425,69 +417,27 @@ int sim_main(int argc, char** argv) {
     std::fprintf(stderr, "spb sim: tracking cycle configuration: %s\n", to_string(s.error()));
     return 1;
   }
-  port::sim::KinematicArm arm(start.phi);
-  if (const Status s = arm.configure(opt.arm); !s.ok()) {
-    std::fprintf(stderr, "spb sim: arm options: %s\n", to_string(s.error()));
-    return 2;
-  }
-  if (const Status s = arm.enable(); !s.ok()) return 1;
-  if (const Status s = cycle->start(*trajectory, opt.speed); !s.ok()) {
-    std::fprintf(stderr, "spb sim: tracking cycle start: %s\n", to_string(s.error()));
-    return 1;
-  }
-
   const double t0 = trajectory->start_time();
   const double planned = trajectory->end_time() - t0;
-  // Without --duration the run ends when the clock has reached the trajectory's end; either
-  // way it is bounded, so that a run held by a pause or a limit still terminates.
-  const double stop_after = opt.duration > 0.0 ? opt.duration : kMaxSimulatedTime;
-  const auto max_cycles = static_cast<long>(std::min(kMaxSimulatedTime, stop_after + 60.0) / kPeriod);
   SimOutputs outputs;
   if (!opt.out.empty()) {
     if (const int status = open_outputs(opt, outputs); status >= 0) return status;
   }
+  SimLoopOptions loop;
+  loop.speed = opt.speed;
+  loop.duration = opt.duration;
+  loop.events = opt.events;
+  loop.arm = opt.arm;
   Summary sum;
-  Cycle::Output out;
-  Cycle::Input in;
-  std::size_t next_event = 0;
-  double finished_at = -1.0;
   Lwa4dVector last_acceleration = Lwa4dVector::Zero();
-  long k = 0;
-  for (; k < max_cycles; ++k) {
-    const double t = static_cast<double>(k) * kPeriod;
-    if (const Status s = arm.update(hal::Nanoseconds(k * kPeriodNs)); !s.ok()) {
-      std::fprintf(stderr, "spb sim: arm update at t = %.3f s: %s\n", t0 + t, to_string(s.error()));
-      return 1;
-    }
-    const auto m = arm.read();
-    in.position = m.position;
-    in.valid = m.valid;
-    in.stamp = m.stamp;
-    in.cycle = static_cast<std::uint64_t>(k);
-    in.command = OperatorCommand::None;
-    if (next_event < opt.events.size() && opt.events[next_event].time <= t + 1e-9) {
-      in.command = opt.events[next_event].command;
-      in.speed = opt.events[next_event].speed;
-      ++next_event;
-    }
-    if ((opt.duration > 0.0 && t >= opt.duration - 1e-9) || (opt.duration <= 0.0 && finished_at >= 0.0)) {
-      cycle->request_stop(StopReason::Completed);
-    }
-    const auto tic = std::chrono::steady_clock::now();
-    cycle->update(in, out);
-    const auto toc = std::chrono::steady_clock::now();
-    if (out.finished && finished_at < 0.0) finished_at = t;
-    if (out.disable) {
-      arm.disable();
-    } else if (const Status c = arm.command_velocity(out.velocity); !c.ok()) {
-      std::fprintf(stderr, "spb sim: command at t = %.3f s: %s\n", t0 + t, to_string(c.error()));
-      return 1;
-    }
-    sum.compute->record(std::chrono::duration_cast<std::chrono::nanoseconds>(toc - tic));
-
-    const Lwa4dVector& phi = arm.true_position();
+  const auto observe = [&](const SimStep& step) {
+    const Cycle::Output& out = *step.out;
+    const long k = step.k;
+    const double t = step.t;
+    sum.compute->record(step.compute);
+    const Lwa4dVector& phi = *step.phi;
     const Pose<double> actual = chain.forward_kinematics(phi);
-    const Eigen::Matrix<double, 6, 1> twist = chain.jacobian(phi) * arm.true_velocity();
+    const Eigen::Matrix<double, 6, 1> twist = chain.jacobian(phi) * *step.dphi;
     const double pe = (actual.x - out.reference.x).norm();
     const double oe = rotation_vector<double>(actual.q * out.reference.q.conjugate()).norm();
     if (!opt.out.empty()) {
@@ -529,9 +479,18 @@ int sim_main(int argc, char** argv) {
       ++sum.limited_by[out.limiting_joint];
     }
     sum.damped += out.damped ? 1 : 0;
-    if (out.disable) break;
+  };
+  SimLoopResult run;
+  if (const int status = run_sim_loop("sim", *trajectory, start.phi, loop, *cycle, observe, run); status >= 0) {
+    return status;
   }
-  const long cycles = std::min(k + 1, max_cycles);
+  const long cycles = run.cycles;
+  const double finished_at = run.finished_at;
+  struct {
+    bool disable;
+    std::int32_t reason_index;
+    double clock_time;
+  } out{run.stopped, run.reason_index, run.clock_time};
   const bool on_path = cycle->reason() == StopReason::Completed || cycle->reason() == StopReason::Request;
 
   const double n = static_cast<double>(cycles);

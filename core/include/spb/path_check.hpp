@@ -23,6 +23,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <limits>
 
@@ -236,15 +237,16 @@ class PathCheck {
     first_.limit = limit;
   }
 
+  static constexpr std::size_t kDofs = static_cast<std::size_t>(Dofs);
   const Chain<Dofs, Scalar>& chain_;
   JointLimits<Dofs, Scalar> limits_{};
   PathCheckConfig<Scalar> config_{};
-  Peak need_velocity_[Dofs] = {};
-  Peak need_acceleration_[Dofs] = {};
-  Peak command_velocity_[Dofs] = {};
-  Peak command_acceleration_[Dofs] = {};
-  Peak command_jerk_[Dofs] = {};
-  Peak margin_[Dofs] = {};
+  Peak need_velocity_[kDofs] = {};
+  Peak need_acceleration_[kDofs] = {};
+  Peak command_velocity_[kDofs] = {};
+  Peak command_acceleration_[kDofs] = {};
+  Peak command_jerk_[kDofs] = {};
+  Peak margin_[kDofs] = {};
   Peak singular_{};
   Peak need_{};
   PathProblemAt<Scalar> first_{};

@@ -1,0 +1,219 @@
+// spb check: the pre-flight of a task. Without moving anything, runs the tracking cycle on the
+// kinematic LWA4D over the path (the loop of spb sim, sim_loop.hpp) and checks, cycle by cycle
+// (spb/path_check.hpp), what the path asks of the joints at its own timing, reachability,
+// position margins and conditioning.
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "spb/commands.hpp"
+#include "spb/lwa4d.hpp"
+#include "spb/path_check.hpp"
+#include "spb/preflight.hpp"
+#include "spb/printable.hpp"
+#include "spb/sim_loop.hpp"
+#include "spb/strict_number.hpp"
+#include "spb/tasks.hpp"
+
+namespace spb::app {
+namespace {
+
+constexpr const char* kCheckHelp = R"(usage: spb check (WAYPOINTS.csv | --task NAME) [--profile parabolic|c2]
+                 [--min-singular S]
+
+The pre-flight of a task on the Schunk LWA4D, without moving anything: runs the tracking
+cycle (as spb sim does) on the kinematic arm model over the path and reports, per joint,
+  - the peak velocity and acceleration the path asks for at its own timing (speed factor 1)
+    against the joint's limits, with where they occur: w = J+ [v; omega] and
+    w_a = J+ ([a; alpha] - J' w) along the configurations the arm passes through;
+  - the peak velocity, acceleration and jerk of the commands the tracking cycle sent;
+  - the smallest distance to its position limits;
+and the smallest singular value of the Jacobian and where it occurs, whether the start pose
+and the path are reachable (the run followed the path to its end), the speed factor the path
+needs for every joint to stay within 100 % of its limits, and the one the tracking cycle ran
+at (it keeps 80 % of each velocity limit for itself). Then the first problem in path time,
+with its joint, waypoint and time.
+
+Input: a timed waypoint CSV (see spb plan --help) or a built-in task: screw, fig5.
+
+Options:
+  --profile P       blend profile: parabolic (default) or c2
+  --min-singular S  a smallest singular value below S is a problem (default 0: reported only)
+
+Times are path times (the waypoint file's t). Waypoints are numbered from 1.
+
+Exit status: 0 the task is feasible as timed, 1 it is not (or a runtime failure), 2 invalid
+input or usage (one line on stderr naming the input).
+)";
+
+struct CheckOptions {
+  std::string input;
+  std::string task;
+  BlendProfile profile = BlendProfile::Parabolic;
+  double min_singular = 0.0;
+};
+
+int parse_options(int argc, char** argv, CheckOptions& opt) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const bool has_value = i + 1 < argc;
+    if (a == "--help" || a == "-h") {
+      std::fputs(kCheckHelp, stdout);
+      return 0;
+    }
+    if (a == "--task" && has_value) {
+      opt.task = argv[++i];
+    } else if (a == "--profile" && has_value) {
+      if (!parse_blend_profile(argv[++i], opt.profile)) {
+        std::fprintf(stderr, "spb check: --profile needs parabolic or c2, got %s\n", in_quotes(argv[i]).c_str());
+        return 2;
+      }
+    } else if (a == "--min-singular" && has_value) {
+      if (!parse_decimal_in(argv[++i], 0.0, 1e6, opt.min_singular)) {
+        std::fprintf(stderr, "spb check: --min-singular needs a number from 0 to 1e6, got %s\n",
+                     in_quotes(argv[i]).c_str());
+        return 2;
+      }
+    } else if (!a.empty() && a[0] != '-' && opt.input.empty() && opt.task.empty()) {
+      opt.input = a;
+    } else {
+      std::fprintf(stderr, "spb check: unexpected argument %s (see spb check --help)\n", in_quotes(a).c_str());
+      return 2;
+    }
+  }
+  if (opt.input.empty() == opt.task.empty()) {
+    std::fprintf(stderr, "spb check: give either a waypoint file or --task NAME (see spb check --help)\n");
+    return 2;
+  }
+  return -1;
+}
+
+// "blend at waypoint 3", "segment from waypoint 2 to 3", "hold at waypoint 1" (1-based).
+std::string where(std::int32_t index, Region region) {
+  if (index < 0) return "before the path";
+  const int w = index + 1;
+  switch (region) {
+    case Region::Blend: return "blend at waypoint " + std::to_string(w);
+    case Region::Linear: return "segment from waypoint " + std::to_string(w) + " to " + std::to_string(w + 1);
+    case Region::Hold: return "hold at waypoint " + std::to_string(w);
+  }
+  return "waypoint " + std::to_string(w);
+}
+
+std::string percent(double share) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.1f %%", 100.0 * share);
+  return buffer;
+}
+
+}  // namespace
+
+int check_main(int argc, char** argv) {
+  CheckOptions opt;
+  if (const int status = parse_options(argc, argv, opt); status >= 0) return status;
+
+  auto trajectory = std::make_unique<TaskTrajectory>();
+  if (const int status = load_task_or_file("check", opt.task, opt.input, *trajectory, opt.profile); status >= 0) {
+    return status;
+  }
+  const auto limits = lwa4d_limits<double>();
+  Preflight pre;
+  if (const int status = run_preflight("check", *trajectory, opt.min_singular, pre); status >= 0) return status;
+  const auto& check = pre.check;
+  const auto& start = pre.start;
+  const auto& run = pre.run;
+  const double t0 = trajectory->start_time();
+  const double tn = trajectory->end_time();
+  const bool start_reached = pre.start_reached;
+  const bool completed = pre.completed;
+  const double min_sigma = pre.min_sigma;
+  const double min_sigma_tau = pre.min_sigma_tau;
+  const int min_sigma_joint = pre.min_sigma_joint;
+  const double max_position_error = pre.max_position_error;
+  const double max_orientation_error = pre.max_orientation_error;
+
+  const std::string name = opt.task.empty() ? printable(opt.input, kPathEchoBytes) : "task " + opt.task;
+  std::printf("spb check: %s, %d waypoints, %.3f s as timed (t = %.3f .. %.3f), kinematic LWA4D\n", name.c_str(),
+              trajectory->size(), tn - t0, t0, tn);
+  std::printf("  start pose           %s (residual %.2g m, %.2g rad)\n",
+              start_reached ? "reachable" : "NOT reachable", start.position_error, start.orientation_error);
+  std::printf("  path                 %s", completed ? "reachable: the tracking cycle followed it to its end"
+                                                     : "NOT followed to its end: ");
+  if (!completed) {
+    std::printf("%s", run.stopped ? to_string(run.reason) : "the run did not stop");
+    if (run.reason == StopReason::OutOfReach) std::printf(" (waypoint %d)", run.reason_index + 1);
+    if (run.reason == StopReason::PositionLimit) std::printf(" (joint %d)", run.reason_index + 1);
+    std::printf(" at path time %.3f s", run.clock_time);
+  }
+  std::printf("; tracking error max %.3g mm, %.3g mrad\n", max_position_error * 1e3, max_orientation_error * 1e3);
+
+  std::printf("  joint  velocity need at the timing       acceleration need at the timing   "
+              "commands: velocity accel.  jerk   position margin\n");
+  for (int i = 0; i < kLwa4dDofs; ++i) {
+    const auto& v = check->need_velocity(i);
+    const auto& a = check->need_acceleration(i);
+    const auto& m = check->margin(i);
+    std::printf("  %-5d  %6.3f rad/s %7s at %7.3f s    %6.3f rad/s^2 %7s at %7.3f s    %7s %7s %7s   "
+                "%.3f rad at %.3f s\n",
+                i + 1, v.value, percent(v.value / limits.velocity(i)).c_str(), v.tau, a.value,
+                percent(a.value / limits.acceleration(i)).c_str(), a.tau,
+                percent(check->command_velocity(i).value / limits.velocity(i)).c_str(),
+                percent(check->command_acceleration(i).value / limits.acceleration(i)).c_str(),
+                percent(check->command_jerk(i).value / limits.jerk(i)).c_str(), m.value, m.tau);
+  }
+  const auto& s = check->min_singular_value();
+  std::printf("  smallest singular    %.4f at %.3f s (%s)%s\n", s.value, s.tau, where(s.index, s.region).c_str(),
+              s.value < pre.s_min ? ", damped there" : "");
+  const auto& need = check->need();
+  std::printf("  speed factor         the timing needs %.3f for 100 %% of the limits (largest need %s at %.3f s, "
+              "%s); the tracking cycle ran at min %.3f",
+              check->speed_factor_needed(), percent(need.value).c_str(), need.tau,
+              where(need.index, need.region).c_str(), min_sigma);
+  if (min_sigma < 1.0) {
+    std::printf(" at %.3f s", min_sigma_tau);
+    if (min_sigma_joint >= 0) std::printf(" (joint %d)", min_sigma_joint + 1);
+  }
+  std::printf("\n");
+
+  const auto& first = check->first_problem();
+  const bool feasible = pre.feasible();
+  std::printf("  first problem        ");
+  if (!start_reached) {
+    std::printf("waypoint 1 is out of reach of the arm (residual %.2g m, %.2g rad)\n", start.position_error,
+                start.orientation_error);
+  } else if (first.problem != PathProblem::None) {
+    const std::string at = where(first.index, first.region);
+    switch (first.problem) {
+      case PathProblem::Velocity:
+        std::printf("joint %d velocity %.3f rad/s > its limit %.3f rad/s at t = %.3f s (%s)\n", first.joint + 1,
+                    first.value, first.limit, first.tau, at.c_str());
+        break;
+      case PathProblem::Acceleration:
+        std::printf("joint %d acceleration %.3f rad/s^2 > its limit %.3f rad/s^2 at t = %.3f s (%s)\n",
+                    first.joint + 1, first.value, first.limit, first.tau, at.c_str());
+        break;
+      case PathProblem::PositionLimit:
+        std::printf("joint %d at its position limit at t = %.3f s (%s)\n", first.joint + 1, first.tau, at.c_str());
+        break;
+      case PathProblem::Singular:
+        std::printf("smallest singular value %.4f < %.4f at t = %.3f s (%s)\n", first.value, first.limit, first.tau,
+                    at.c_str());
+        break;
+      case PathProblem::None: break;
+    }
+  } else if (!completed) {
+    std::printf("the run stopped: %s", run.stopped ? to_string(run.reason) : "it did not stop");
+    if (run.reason == StopReason::OutOfReach) std::printf(" (waypoint %d)", run.reason_index + 1);
+    if (run.reason == StopReason::PositionLimit) std::printf(" (joint %d)", run.reason_index + 1);
+    std::printf(" at t = %.3f s\n", run.clock_time);
+  } else {
+    std::printf("none\n");
+  }
+  std::printf("  verdict              %s\n", feasible ? "feasible as timed" : "NOT feasible as timed");
+  return feasible ? 0 : 1;
+}
+
+}  // namespace spb::app

@@ -1,0 +1,75 @@
+// The pre-flight run (see preflight.hpp).
+
+#include "spb/preflight.hpp"
+
+#include <algorithm>
+#include <cstdio>
+
+#include "spb/lwa4d.hpp"
+
+namespace spb::app {
+
+int run_preflight(const char* command, const TaskTrajectory& trajectory, double min_singular, Preflight& pre) {
+  const auto chain = lwa4d_chain<double>();
+  const auto limits = lwa4d_limits<double>();
+  const Lwa4dVector nominal = lwa4d_nominal<double>();
+  if (const int status = start_configuration_of(command, trajectory, pre.start); status >= 0) return status;
+  constexpr double kStartTolerance = 1e-4;  // m and rad: the start pose counts as reached
+  pre.start_reached = pre.start.position_error <= kStartTolerance && pre.start.orientation_error <= kStartTolerance;
+
+  auto cycle = std::make_unique<SimCycle>(chain);
+  if (const Status s = cycle->configure({}, {}, limits, nominal); !s.ok()) {
+    std::fprintf(stderr, "spb %s: tracking cycle configuration: %s\n", command, to_string(s.error()));
+    return 1;
+  }
+  pre.s_min = cycle->controller().config().s_min;
+  pre.check = std::make_unique<PathCheck<kLwa4dDofs, double>>(chain);
+  PathCheckConfig<double> check_config;
+  check_config.min_singular_value = min_singular;
+  if (const Status s = pre.check->reset(limits, check_config); !s.ok()) {
+    std::fprintf(stderr, "spb %s: check configuration: %s\n", command, to_string(s.error()));
+    return 1;
+  }
+  const double t0 = trajectory.start_time();
+  const double tn = trajectory.end_time();
+  pre.min_sigma = 1.0;
+  pre.min_sigma_tau = t0;
+  bool ramped_up = false;
+  Status observe_error;
+  TrajectoryCursor cursor;
+  PathObservation<kLwa4dDofs, double> o;
+  const auto observe = [&](const SimStep& step) {
+    const SimCycle::Output& out = *step.out;
+    if (out.state != TrackingState::Running) return;
+    pre.max_position_error = std::max(pre.max_position_error, out.position_error);
+    pre.max_orientation_error = std::max(pre.max_orientation_error, out.orientation_error);
+    // The speed factor the cycle ran at, from the end of its first ramp up (sigma starts at 0).
+    if (out.sigma_rate <= 0.0 && out.clock_time > t0) ramped_up = true;
+    if (ramped_up && out.sigma < pre.min_sigma && out.clock_time < tn) {
+      pre.min_sigma = out.sigma;
+      pre.min_sigma_tau = out.clock_time;
+      pre.min_sigma_joint = out.limiting_joint;
+    }
+    o.tau = out.clock_time;
+    o.path = trajectory.evaluate<Eval::Acceleration>(out.clock_time, cursor);
+    o.phi = *step.phi;
+    o.pseudo_inverse = &step.cycle->controller().pseudo_inverse();
+    o.min_singular_value = out.min_singular_value;
+    o.velocity = out.velocity;
+    o.acceleration = out.acceleration;
+    o.period = kSimPeriod;
+    if (const Status s = pre.check->observe(o); !s.ok() && observe_error.ok()) observe_error = s;
+  };
+  if (const int status = run_sim_loop(command, trajectory, pre.start.phi, SimLoopOptions{}, *cycle, observe, pre.run);
+      status >= 0) {
+    return status;
+  }
+  if (!observe_error.ok()) {
+    std::fprintf(stderr, "spb %s: the check failed: %s\n", command, to_string(observe_error.error()));
+    return 1;
+  }
+  pre.completed = pre.run.stopped && pre.run.reason == StopReason::Completed;
+  return -1;
+}
+
+}  // namespace spb::app
