@@ -12,6 +12,9 @@
 #include <vector>
 
 #include "spb/atomic_output_file.hpp"
+#include "spb/joint_retiming.hpp"
+#include "spb/lwa4d.hpp"
+#include "spb/preflight.hpp"
 #include "spb/commands.hpp"
 #include "spb/printable.hpp"
 #include "spb/sampling_grid.hpp"
@@ -31,6 +34,7 @@ constexpr const char* kPlanHelp = R"(usage: spb plan WAYPOINTS.csv [--rate HZ] [
                 [--profile parabolic|c2]
                 [--max-speed V --max-accel A --max-angular-speed W --max-angular-accel B]
                 [--max-jerk J --max-angular-jerk Z] [--emit-waypoints FILE]
+                [--robot lwa4d]
 
 Samples the spherical blend trajectory through the waypoints, from the first waypoint's
 time to the last one's inclusive, at HZ samples per second (default 1000).
@@ -69,6 +73,20 @@ Options:
   --max-angular-jerk Z    angular jerk limit (rad/s^3; --profile c2 only; default none)
   --emit-waypoints FILE   write the timed waypoints (t,tb,x,y,z,qw,qx,qy,qz) to FILE
 
+  --robot lwa4d          retime the path so that the Schunk LWA4D's joints keep their
+                velocity and acceleration limits all along it, as tight as those limits
+                allow (spb/joint_retiming.hpp): per segment time-scale factors on a closed-
+                loop model of the arm from the start configuration at the first waypoint;
+                the waypoints, lines, rotation axes and blends stay; then the result is
+                verified with the tracking cycle as spb check does (and scaled as one if the
+                check finds a joint above 100 % or all below 92 % of their limits). A file
+                without t and tb columns is timed first from the limits given, or from
+                max-speed=0.1 max-accel=0.5 max-angular-speed=0.5 max-angular-accel=2.
+                At most 64 waypoints. --summary prints the retiming: the durations given,
+                retimed, with one factor for the whole path, and with the tracking cycle's
+                run-time speed factor (as spb sim), and how close the joints come to their
+                limits
+
 Limits are SI values from 1e-6 to 1e6. At most 1e8 samples are written.
 
 Outputs appear whole or not at all: each is written to a temporary file in its folder and
@@ -99,6 +117,7 @@ struct PlanOptions {
   bool summary = false;
   std::string emit_waypoints;
   BlendProfile profile = BlendProfile::Parabolic;
+  bool robot = false;  // --robot lwa4d
   // Limits from the options; NaN when not given. The first four are required for timing.
   double limits[6] = {NAN, NAN, NAN, NAN, NAN, NAN};
 };
@@ -147,6 +166,10 @@ int parse_options(int argc, char** argv, PlanOptions& o) {
       } else {
         return usage_error("--profile needs parabolic or c2");
       }
+    } else if (arg == "--robot") {
+      const char* v = value();
+      if (v == nullptr || std::string(v) != "lwa4d") return usage_error("--robot needs lwa4d (the only arm spb models)");
+      o.robot = true;
     } else if (arg == "--emit-waypoints") {
       const char* v = value();
       if (v == nullptr || *v == '\0') return usage_error("--emit-waypoints needs a file name");
@@ -204,6 +227,150 @@ void write_row(std::FILE* out, double t, const Sample<double>& s) {
                s.jerk.x(), s.jerk.y(), s.jerk.z(), s.angular_jerk.x(), s.angular_jerk.y(), s.angular_jerk.z());
 }
 
+// Initial workspace limits of an untimed file retimed with --robot (the retiming then sets
+// each segment's time from the joints).
+constexpr double kRobotInitialLimits[kRequiredLimits] = {0.1, 0.5, 0.5, 2.0};
+
+// What --robot lwa4d did, for --summary.
+struct RetimingSummary {
+  double given = 0.0;            // t_n - t_0 as given or timed from workspace limits (s)
+  double given_run = -1.0;       // the tracking cycle on the given path, to its end (s); -1: did not finish
+  double given_need = 0.0;       // largest joint need of the given path (1: at a limit)
+  double retimed = 0.0;          // t_n - t_0 retimed (s)
+  double uniform = 0.0;          // one factor for the whole path, same largest need (s)
+  double retimed_run = -1.0;     // the tracking cycle on the retimed path, to its end (s)
+  double velocity_share[kLwa4dDofs] = {};
+  double acceleration_share[kLwa4dDofs] = {};
+  double need = 0.0;             // largest need of the retimed path
+  int iterations = 0;            // retiming simulations
+  int rescales = 0;              // uniform corrections after the check
+};
+
+// Lower and upper bound of the largest need after the check's correction, and its target.
+constexpr double kNeedFloor = 0.92;
+constexpr double kNeedTarget = 0.97;
+
+// Retimes file.waypoints for the LWA4D (see --help). Returns -1, or an exit status after one
+// line on stderr.
+int retime_for_lwa4d(const PlanOptions& opt, WaypointFile& file, RetimingSummary& summary) {
+  const std::string input = printable(opt.input, kPathEchoBytes);
+  if (file.waypoints.size() > static_cast<std::size_t>(kDefaultTrajectoryCapacity)) {
+    std::fprintf(stderr, "%s: --robot lwa4d retimes at most %d waypoints, the file has %zu\n", input.c_str(),
+                 kDefaultTrajectoryCapacity, file.waypoints.size());
+    return 2;
+  }
+  auto given = std::make_unique<TaskTrajectory>();
+  if (const Status s = given->generate(file.waypoints, opt.profile); !s.ok()) {
+    std::fprintf(stderr, "%s\n", describe_status(file, s).to_string().c_str());
+    return 2;
+  }
+  Preflight before;
+  if (const int status = run_preflight("plan", *given, 0.0, before); status >= 0) return status;
+  if (!before.start_reached) {
+    std::fprintf(stderr, "%s: waypoint 1 is out of reach of the LWA4D (closest: %.3g m, %.3g rad away)\n",
+                 input.c_str(), before.start.position_error, before.start.orientation_error);
+    return 2;
+  }
+  if (!before.completed) {
+    // The tracking cycle slows down for every joint limit, so a stop is the geometry's.
+    const int index = before.run.reason == StopReason::OutOfReach ? before.run.reason_index : -1;
+    InputError e = describe_status(file, Status(Error::InvalidArgument, index));
+    e.message = "the LWA4D cannot follow the path at any timing: the tracking cycle stopped, " +
+                std::string(to_string(before.run.reason));
+    if (before.run.reason == StopReason::PositionLimit) e.message += " of joint " + std::to_string(before.run.reason_index + 1);
+    std::fprintf(stderr, "%s\n", e.to_string().c_str());
+    return 2;
+  }
+  summary.given = given->end_time() - given->start_time();
+  summary.given_run = before.run.finished_at;
+  summary.given_need = before.check->need().value;
+
+  const auto chain = lwa4d_chain<double>();
+  const auto limits = lwa4d_limits<double>();
+  auto retiming = std::make_unique<JointRetiming<kDefaultTrajectoryCapacity, kLwa4dDofs, double>>();
+  std::vector<Waypoint<double>> out(file.waypoints.size());
+  JointRetimingConfig<double> config;
+  config.target = kNeedTarget;
+  if (const Status s = retiming->retime(chain, file.waypoints, before.start.phi, limits, limits.acceleration, config, out);
+      !s.ok()) {
+    if (s.error() == Error::JointLimit && s.index() >= 0) {
+      InputError e = describe_status(file, s);
+      e.message = "the path drives a joint of the LWA4D into its position limit here";
+      std::fprintf(stderr, "%s\n", e.to_string().c_str());
+    } else if (s.error() == Error::InfeasibleLimits || s.index() < 0) {
+      std::fprintf(stderr, "%s: no timing keeps the LWA4D's joints within their limits (%s)\n", input.c_str(),
+                   to_string(s.error()));
+    } else {
+      std::fprintf(stderr, "%s\n", describe_status(file, s).to_string().c_str());
+    }
+    return 2;
+  }
+  summary.iterations = retiming->report().iterations;
+  summary.uniform = retiming->report().uniform_duration;
+  // The check: the tracking cycle's model (with its null-space motion) decides; scale the
+  // whole path as one when it disagrees with the retiming's model.
+  Preflight after;
+  for (int attempt = 0;; ++attempt) {
+    auto trajectory = std::make_unique<TaskTrajectory>();
+    if (const Status s = trajectory->generate(out, opt.profile); !s.ok()) {
+      std::fprintf(stderr, "%s: the retimed path is refused: %s (waypoint %d)\n", input.c_str(), to_string(s.error()),
+                   static_cast<int>(s.index()) + 1);
+      return 1;
+    }
+    if (const int status = run_preflight("plan", *trajectory, 0.0, after); status >= 0) return status;
+    if (!after.completed) {
+      std::fprintf(stderr, "%s: the LWA4D cannot follow the path at any timing: the tracking cycle stopped (%s)\n",
+                   input.c_str(), to_string(after.run.reason));
+      return 2;
+    }
+    const double need = after.check->need().value;
+    summary.need = need;
+    summary.retimed = trajectory->end_time() - trajectory->start_time();
+    summary.retimed_run = after.run.finished_at;
+    const bool within = after.feasible() && need <= 1.0 && need >= kNeedFloor;
+    if (within || attempt == 6 || !(need > 0.0)) break;
+    // A factor f on every duration divides velocities by f and the path's accelerations by f^2.
+    const double f = need / kNeedTarget;
+    const double t0 = out.front().t;
+    for (auto& w : out) {
+      w.t = t0 + (w.t - t0) * f;
+      w.tb *= f;
+    }
+    ++summary.rescales;
+  }
+  if (!after.feasible()) {
+    std::fprintf(stderr, "%s: the retimed path does not pass the check (%s); see spb check\n", input.c_str(),
+                 to_string(after.check->first_problem().problem));
+    return 1;
+  }
+  for (int i = 0; i < kLwa4dDofs; ++i) {
+    summary.velocity_share[i] = after.check->need_velocity(i).value / limits.velocity(i);
+    summary.acceleration_share[i] = after.check->need_acceleration(i).value / limits.acceleration(i);
+  }
+  file.waypoints = out;
+  return -1;
+}
+
+void print_retiming(std::FILE* s, const RetimingSummary& r) {
+  std::fprintf(s, "  retimed (lwa4d)  %.3f s, given %.3f s; one factor for the whole path: %.3f s\n", r.retimed, r.given,
+               r.uniform);
+  const auto seconds = [](double t) {
+    char text[48];
+    if (t < 0.0) return std::string("longer than its end");
+    std::snprintf(text, sizeof text, "%.3f s", t);
+    return std::string(text);
+  };
+  std::fprintf(s, "  tracking cycle   the given path takes %s, the retimed one %s (run-time speed factor, as spb sim)\n",
+               seconds(r.given_run).c_str(), seconds(r.retimed_run).c_str());
+  std::fprintf(s, "  joint need       largest %.1f %% of a limit (given path %.1f %%); velocity / acceleration per joint:",
+               100.0 * r.need, 100.0 * r.given_need);
+  for (int i = 0; i < kLwa4dDofs; ++i) {
+    std::fprintf(s, " %d: %.0f/%.0f %%", i + 1, 100.0 * r.velocity_share[i], 100.0 * r.acceleration_share[i]);
+  }
+  std::fprintf(s, "\n  retiming         %d simulations, %d uniform corrections after the check\n", r.iterations,
+               r.rescales);
+}
+
 }  // namespace
 
 int plan_main(int argc, char** argv) {
@@ -228,7 +395,9 @@ int plan_main(int argc, char** argv) {
                      opt.input.c_str(), kLimitNames[k]);
         return 2;
       }
-      if (k < kRequiredLimits && std::isnan(opt.limits[k])) {
+      if (k < kRequiredLimits && std::isnan(opt.limits[k]) && opt.robot) {
+        opt.limits[k] = kRobotInitialLimits[k];
+      } else if (k < kRequiredLimits && std::isnan(opt.limits[k])) {
         std::fprintf(stderr, "%s: the file has no t and tb columns and no %s limit (--%s or # limits:)\n",
                      printable(opt.input, kPathEchoBytes).c_str(), kLimitNames[k], kLimitNames[k]);
         return 2;
@@ -247,6 +416,10 @@ int plan_main(int argc, char** argv) {
       std::fprintf(stderr, "%s\n", describe_status(file, s).to_string().c_str());
       return 2;
     }
+  }
+  RetimingSummary retimed;
+  if (opt.robot) {
+    if (const int status = retime_for_lwa4d(opt, file, retimed); status >= 0) return status;
   }
   auto trajectory = std::make_unique<PlanTrajectory>();
   if (const Status s = trajectory->generate(file.waypoints, opt.profile); !s.ok()) {
@@ -316,6 +489,7 @@ int plan_main(int argc, char** argv) {
     std::fprintf(s, "  profile          %s: max jerk %.4f m/s^3, max angular jerk %.4f rad/s^3%s\n",
                  opt.profile == BlendProfile::C2 ? "c2" : "parabolic", max_jerk, max_angular_jerk,
                  opt.profile == BlendProfile::C2 ? "" : " (between acceleration steps)");
+    if (opt.robot) print_retiming(s, retimed);
     if (s == stdout && !flush_stdout()) return 1;
   }
   return 0;

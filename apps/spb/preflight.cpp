@@ -13,7 +13,15 @@ int run_preflight(const char* command, const TaskTrajectory& trajectory, double 
   const auto chain = lwa4d_chain<double>();
   const auto limits = lwa4d_limits<double>();
   const Lwa4dVector nominal = lwa4d_nominal<double>();
-  if (const int status = start_configuration_of(command, trajectory, pre.start); status >= 0) return status;
+  // As start_configuration_of(), without its warning: the report says whether it is reached.
+  Pose<double> first;
+  first.x = trajectory.waypoint(0).x;
+  first.q = trajectory.waypoint(0).q;
+  if (const Status s = find_start_configuration(chain, first, nominal, pre.start); !s.ok()) {
+    std::fprintf(stderr, "spb %s: no start configuration: %s\n", command, to_string(s.error()));
+    return 1;
+  }
+  pre.start.target = first;
   constexpr double kStartTolerance = 1e-4;  // m and rad: the start pose counts as reached
   pre.start_reached = pre.start.position_error <= kStartTolerance && pre.start.orientation_error <= kStartTolerance;
 
