@@ -15,6 +15,15 @@ namespace {
 using spb::test::run_command;
 using spb::test::spb_program;
 
+// 'path' for the shell, built without operator+ on a literal (g++ 12 -Wrestrict false positive).
+std::string quoted(const std::string& path) {
+  std::string r;
+  r += '\'';
+  r += path;
+  r += '\'';
+  return r;
+}
+
 std::string line_with(const std::string& text, const std::string& key) {
   const auto at = text.find(key);
   if (at == std::string::npos) return "";
@@ -78,12 +87,12 @@ TEST(Check, BadInputIsOneLineNamingTheInput) {
     std::string names;
   } cases[] = {
       {"", "spb check: give either"},
-      {"'" + dir + "/missing.csv'", "missing.csv"},
-      {"'" + dir + "/untimed.csv'", "untimed.csv"},
-      {"'" + dir + "/nan.csv'", "nan.csv:2"},
-      {"'" + dir + "/late.csv'", "late.csv:3"},
+      {quoted(dir + "/missing.csv"), "missing.csv"},
+      {quoted(dir + "/untimed.csv"), "untimed.csv"},
+      {quoted(dir + "/nan.csv"), "nan.csv:2"},
+      {quoted(dir + "/late.csv"), "late.csv:3"},
       {"--task nosuch", "nosuch"},
-      {"--task screw '" + dir + "/untimed.csv'", "unexpected argument"},
+      {"--task screw " + quoted(dir + "/untimed.csv"), "unexpected argument"},
       {"--task screw --profile cubic", "--profile"},
       {"--task screw --min-singular -1", "--min-singular"},
       {"--task screw --frobnicate", "--frobnicate"},
