@@ -29,6 +29,7 @@
 #include "spb/commands.hpp"
 #include "spb/cyclic_executive.hpp"
 #include "spb/hal/joint_drives.hpp"
+#include "spb/joint_move_cycle.hpp"
 #include "spb/lwa4d.hpp"
 #include "spb/port/linux/posix_clock.hpp"
 #include "spb/port/linux/rt_setup.hpp"
@@ -52,13 +53,14 @@ constexpr std::size_t kRingCapacity = 16384;  // 16 s of records at 1 kHz
 
 using Cycle = TrackingCycle<kLwa4dDofs, double>;
 using Drives = hal::JointDrives<kLwa4dDofs, double>;
+using MoveCycle = JointMoveCycle<kLwa4dDofs, double>;
 
 constexpr const char* kRunHelp = R"(usage: spb run (WAYPOINTS.csv | --task NAME) --drives sim [OPTIONS]
        spb run (WAYPOINTS.csv | --task NAME) --drives canopen --iface IFACE [--mode ip|vl]
                [--first-node ID] [--exchange-ms N] [--stale-exchanges N] [OPTIONS]
        spb run (WAYPOINTS.csv | --task NAME) --print-start
 OPTIONS: [--duration S] [--speed F] [--late-cycles N] [--rt] [--require-rt] [--cpu N]
-         [--stop-after-overruns N] [--log FILE]
+         [--stop-after-overruns N] [--log FILE] [--move-to-start [--from-deg A,B,C,D,E,F,G]]
 
 Runs the tracking cycle (trajectory clock, reference, workspace controller, joint limits kept
 by slowing along the path, jerk-bounded joint commands, supervision and stops) in real time,
@@ -78,6 +80,12 @@ one cycle per millisecond on CLOCK_MONOTONIC, against the joint drives named by 
             heartbeat stops for 300 ms or the SYNC for about 100 ms. The arm must already
             stand at the start configuration (the flange within 1 mm and 0.5 degrees of the
             first waypoint); --print-start prints it.
+--move-to-start first moves the arm from wherever it stands to the start configuration in
+joint space (spb/joint_move_cycle.hpp: all joints start and stop together, time-optimal
+within 95 % of each joint's velocity, acceleration and jerk limits, every command within
+them), in the same 1 kHz loop, then runs the task; a stop during the move brings the arm to
+rest, jerk-bounded, and ends the run. With --drives sim, --from-deg says where the simulated
+arm stands (degrees, joint 1 first; default all 0).
 --print-start prints the start configuration (joint angles in degrees, comma-separated, as
 `spb virtual-arm --initial-deg` takes them) and exits.
 The run ends after --duration S (default: when the trajectory has been followed to its end),
@@ -129,7 +137,24 @@ struct RunOptions {
   std::uint32_t late_cycles = 20;
   double max_position_error = 0.005;    // m
   double max_orientation_error = 0.05;  // rad
+  bool move_to_start = false;
+  bool has_from = false;
+  Lwa4dVector from = Lwa4dVector::Zero();  // --from-deg (rad)
 };
+
+// Seven comma-separated plain decimals (degrees, each within +-360) into radians.
+bool parse_degrees(const std::string& text, Lwa4dVector& out) {
+  std::size_t begin = 0;
+  for (int i = 0; i < kLwa4dDofs; ++i) {
+    const std::size_t comma = i + 1 < kLwa4dDofs ? text.find(',', begin) : text.size();
+    if (comma == std::string::npos) return false;
+    double deg = 0.0;
+    if (!parse_decimal_in(std::string_view(text).substr(begin, comma - begin), -360.0, 360.0, deg)) return false;
+    out(i) = deg * std::numbers::pi / 180.0;
+    begin = comma + 1;
+  }
+  return begin >= text.size() + 1;
+}
 
 bool parse_number(const char* text, double& value) { return parse_decimal(text, value) == NumberStatus::Ok; }
 
@@ -161,6 +186,13 @@ int parse_options(int argc, char** argv, RunOptions& opt) {
       opt.require_rt = opt.require_rt || a == "--require-rt";
     } else if (a == "--print-start") {
       opt.print_start = true;
+    } else if (a == "--move-to-start") {
+      opt.move_to_start = true;
+    } else if (a == "--from-deg" && has_value) {
+      if (!parse_degrees(argv[++i], opt.from)) {
+        return usage_error("--from-deg needs 7 comma-separated degrees within +-360, got", argv[i]);
+      }
+      opt.has_from = true;
     } else if ((a == "--task" || a == "--drives" || a == "--log" || a == "--iface") && has_value) {
       (a == "--task" ? opt.task : a == "--drives" ? opt.drives.name : a == "--iface" ? opt.drives.iface : opt.log) =
           argv[++i];
@@ -244,6 +276,10 @@ int parse_options(int argc, char** argv, RunOptions& opt) {
   }
   if (drives != "sim" && drives != "canopen") {
     std::fprintf(stderr, "spb run: unknown drives %s (available: %s)\n", in_quotes(drives).c_str(), kRunDriveNames);
+    return 2;
+  }
+  if (opt.has_from && (drives != "sim" || !opt.move_to_start)) {
+    std::fprintf(stderr, "spb run: --from-deg applies to --drives sim with --move-to-start only\n");
     return 2;
   }
   if ((drives == "canopen") == opt.drives.iface.empty()) {
@@ -331,6 +367,23 @@ struct Loop {
   int signals_seen = 0;
   bool log = false;
   Record record{};
+  // --move-to-start: the move runs first; then the tracking cycle starts on `trajectory`.
+  MoveCycle* move = nullptr;
+  bool moving = false;
+  const TaskTrajectory* trajectory = nullptr;
+  double speed = 1.0;
+  std::uint64_t duration_cycles = 0;   // --duration in cycles (0: none)
+  std::uint64_t move_end_cycle = 0;    // the cycle the move arrived in
+  bool move_arrived = false;
+  StopReason move_stop = StopReason::None;  // why the run ended during the move
+  std::uint64_t move_last_cycle = 0;
+  std::uint32_t late_cycles = 20;
+  Status start_status;                 // of the tracking cycle's start after the move
+  Lwa4dVector move_last_velocity = Lwa4dVector::Zero();
+  Lwa4dVector move_last_acceleration = Lwa4dVector::Zero();
+  double move_peak[3] = {};            // velocity, acceleration, jerk: largest share of the limit
+  int move_peak_joint[3] = {-1, -1, -1};
+  JointLimits<kLwa4dDofs, double> limits{};
   // Read by the progress thread.
   std::atomic<std::uint64_t> cycles{0};
   std::atomic<int> waypoint{0};
@@ -341,8 +394,77 @@ void drives_task(Loop& loop, CycleContext& c) {
   if (!s.ok()) loop.drive_status = s;
 }
 
+// One cycle of the move to the start against the drives; true once the drives are disabled.
+// On arrival the tracking cycle starts (real-time safe) and takes over from the next cycle.
+bool move_step(Loop& loop, CycleContext& c, bool stop) {
+  const std::uint64_t k = c.cycle();
+  const auto m = loop.drives->read();
+  OperatorMessage message{};
+  if (g_operator.try_pop(message) && message.command == OperatorCommand::Stop) stop = true;
+  const int signals = g_signals.load(std::memory_order_relaxed);
+  if (signals != loop.signals_seen) {
+    stop = true;
+    loop.signals_seen = signals;
+  }
+  const bool fault = loop.drives->status().state == hal::DriveState::Fault || !loop.drive_status.ok();
+  MoveCycle::Output out;
+  if (loop.move_stop == StopReason::None && (stop || fault)) {
+    loop.move_stop = fault ? StopReason::DriveFault : c.stop_reason() != StopReason::None ? c.stop_reason() : StopReason::Request;
+  }
+  if (!m.valid && loop.move_stop == StopReason::None) loop.move_stop = StopReason::StaleMeasurement;
+  // Releases skipped within the late window pass, as the drives' time does.
+  const std::uint64_t gap = k > loop.move_last_cycle && k - loop.move_last_cycle <= loop.late_cycles ? k - loop.move_last_cycle : 1;
+  loop.move_last_cycle = k;
+  const double dt = kPeriod * static_cast<double>(gap);
+  loop.move->update(m.valid ? m.position : Lwa4dVector::Constant(std::nan("")), stop || fault, out, dt);
+  if (fault || out.state == JointMoveState::Stopped) {
+    loop.drives->disable();
+  } else if (!loop.drives->command_velocity(out.velocity).ok()) {
+    loop.drive_status = Error::DriveFault;
+  }
+  for (int i = 0; i < kLwa4dDofs; ++i) {
+    const double a = (out.velocity(i) - loop.move_last_velocity(i)) / dt;
+    const double shares[3] = {std::abs(out.velocity(i)) / loop.limits.velocity(i), std::abs(a) / loop.limits.acceleration(i),
+                              std::abs(a - loop.move_last_acceleration(i)) / dt / loop.limits.jerk(i)};
+    for (int q = 0; q < 3; ++q) {
+      if (shares[q] > loop.move_peak[q]) {
+        loop.move_peak[q] = shares[q];
+        loop.move_peak_joint[q] = i;
+      }
+    }
+    loop.move_last_acceleration(i) = a;
+  }
+  loop.move_last_velocity = out.velocity;
+  Record& r = loop.record;
+  r = Record{};
+  r.cycle = k;
+  r.t = static_cast<double>(k) * kPeriod;
+  r.jitter_ns = (c.start() - c.release()).count();
+  r.state = static_cast<std::uint8_t>(TrackingState::Running);
+  for (int i = 0; i < kLwa4dDofs; ++i) {
+    r.phi[i] = m.position(i);
+    r.command[i] = out.velocity(i);
+  }
+  r.q[0] = 1.0;
+  loop.cycles.store(k, std::memory_order_relaxed);
+  if (out.state == JointMoveState::Arrived) {
+    loop.moving = false;
+    loop.move_arrived = true;
+    loop.move_end_cycle = k;
+    if (loop.duration_cycles > 0) loop.end_cycle = k + loop.duration_cycles;
+    loop.start_status = loop.cycle->start(*loop.trajectory, loop.speed);
+    if (!loop.start_status.ok()) {
+      loop.move_stop = StopReason::ControllerError;
+      loop.drives->disable();
+      return true;
+    }
+  }
+  return fault || out.state == JointMoveState::Stopped;
+}
+
 // One tracking cycle against the drives; true once the drives are disabled.
 bool track(Loop& loop, CycleContext& c) {
+  if (loop.moving) return move_step(loop, c, false);
   const std::uint64_t k = c.cycle();
   const auto m = loop.drives->read();
   Cycle::Input& in = loop.in;
@@ -404,7 +526,7 @@ bool track(Loop& loop, CycleContext& c) {
 
 void control_task(Loop& loop, CycleContext& c) {
   if (track(loop, c)) {
-    c.request_stop(loop.out.reason);
+    c.request_stop(loop.out.reason != StopReason::None ? loop.out.reason : loop.move_stop);
   }
   c.kick_watchdog();
 }
@@ -412,6 +534,11 @@ void control_task(Loop& loop, CycleContext& c) {
 // The executive's stop (its overrun policy or watchdog, or the end of the tracking cycle):
 // the tracking cycle's joint-space stop unless it has already stopped.
 bool safe_state(Loop& loop, CycleContext& c) {
+  if (loop.moving) return move_step(loop, c, true);
+  if (!loop.move_arrived && loop.move != nullptr) {
+    loop.drives->disable();  // the tracking cycle never started (its start failed)
+    return true;
+  }
   if (loop.cycle->state() != TrackingState::Stopped) loop.cycle->abort(c.stop_reason());
   return track(loop, c);
 }
@@ -563,6 +690,16 @@ int run_main(int argc, char** argv) {
   loop->cycle = cycle.get();
   loop->log = !opt.log.empty();
   if (opt.duration > 0.0) loop->end_cycle = static_cast<std::uint64_t>(std::llround(opt.duration / kPeriod));
+  auto move = std::make_unique<MoveCycle>();
+  if (opt.move_to_start) {
+    loop->move = move.get();
+    loop->moving = true;
+    loop->trajectory = trajectory.get();
+    loop->speed = opt.speed;
+    loop->duration_cycles = loop->end_cycle;
+    loop->late_cycles = opt.late_cycles;
+    loop->end_cycle = 0;
+  }
 
   const double duration = opt.duration > 0.0 ? opt.duration : trajectory->end_time() - trajectory->start_time();
   ExecutiveConfig config;
@@ -646,9 +783,29 @@ int run_main(int argc, char** argv) {
 
   // The drives last: once CANopen drives are enabled they expect the exchange every period.
   RunDrives run_drives;
-  if (const int status = run_drives.open(opt.drives, start.phi, clock); status >= 0) return stop_threads(status);
+  if (const int status = run_drives.open(opt.drives, opt.move_to_start ? opt.from : start.phi, clock); status >= 0) {
+    return stop_threads(status);
+  }
   Drives& drives = run_drives.drives();
-  if (const int status = check_start_pose(chain, start, drives); status >= 0) {
+  loop->limits = limits;
+  if (opt.move_to_start) {
+    const auto m = drives.read();
+    const Status s = m.valid ? move->start(m.position, start.phi, limits) : Status(Error::NonFinite);
+    if (!s.ok()) {
+      std::string joint;
+      if (s.index() >= 0 && m.valid) joint.append(" (joint ").append(std::to_string(s.index() + 1)).append(")");
+      std::fprintf(stderr, "spb run: no move to the start configuration: %s%s\n",
+                   m.valid ? to_string(s.error()) : "no valid joint measurement after enabling the drives", joint.c_str());
+      drives.disable();
+      run_drives.drain(clock, 0.05);
+      return stop_threads(1);
+    }
+    std::printf("move to start: from ");
+    print_degrees(stdout, m.position);
+    std::printf(" to ");
+    print_degrees(stdout, start.phi);
+    std::printf(" degrees, %.3f s planned (joint %d sets it)\n", move->move().duration(), move->move().slowest_joint() + 1);
+  } else if (const int status = check_start_pose(chain, start, drives); status >= 0) {
     drives.disable();
     run_drives.drain(clock, 0.05);
     return stop_threads(status);
@@ -666,7 +823,7 @@ int run_main(int argc, char** argv) {
     run_drives.drain(clock, 0.05);
     return stop_threads(1);
   }
-  if (const Status s = cycle->start(*trajectory, opt.speed); !s.ok()) {
+  if (const Status s = opt.move_to_start ? Status() : cycle->start(*trajectory, opt.speed); !s.ok()) {
     std::fprintf(stderr, "spb run: tracking cycle start: %s\n", to_string(s.error()));
     drives.disable();
     run_drives.drain(clock, 0.05);
@@ -700,8 +857,25 @@ int run_main(int argc, char** argv) {
     return 1;
   }
   const ExecutiveReport& r = result.value();
+  if (opt.move_to_start) {
+    const char* names[3] = {"velocity", "acceleration", "jerk"};
+    std::printf("move to start: %s after %.3f s (planned %.3f s); peak command", loop->move_arrived ? "arrived" : "STOPPED",
+                static_cast<double>(loop->move_arrived ? loop->move_end_cycle + 1 : r.last_cycle + 1) * kPeriod,
+                move->move().duration());
+    for (int q = 0; q < 3; ++q) {
+      std::printf("%s %s %.1f %% of its limit (joint %d)", q ? "," : "", names[q], 100.0 * loop->move_peak[q],
+                  loop->move_peak_joint[q] + 1);
+    }
+    std::printf("\n");
+    if (!loop->start_status.ok()) {
+      std::fprintf(stderr, "spb run: tracking cycle start: %s\n", to_string(loop->start_status.error()));
+      return 1;
+    }
+  }
   // The tracking cycle's reason, or the executive's when it stopped first (overrun, watchdog).
-  const StopReason reason = cycle->reason() != StopReason::None ? cycle->reason() : r.reason;
+  const StopReason reason = cycle->reason() != StopReason::None ? cycle->reason()
+                            : loop->move_stop != StopReason::None ? loop->move_stop
+                                                                   : r.reason;
   const std::uint64_t stop_cycle = loop->stop_cycle != 0 ? loop->stop_cycle : r.stop_cycle;
   std::printf("ended: %s", to_string(reason));
   if (reason == StopReason::Request && g_signal != 0) std::printf(" (%s)", signal_name(g_signal));

@@ -107,9 +107,10 @@ class JointMoveCycle {
   }
 
   /// One cycle with the joints measured at `measured` (rad); `stop` asks to stop (kept once
-  /// given). A non-finite measurement stops too. After Arrived or Stopped: a zero command.
-  /// Real-time safe, O(Dofs).
-  void update(const JointVector& measured, bool stop, Output& out) noexcept {
+  /// given). A non-finite measurement stops too. `dt`: time since the last cycle (s; releases
+  /// skipped by a loaded host pass, as the drives' time does), 0 or less: the period. After
+  /// Arrived or Stopped: a zero command. Real-time safe, O(Dofs).
+  void update(const JointVector& measured, bool stop, Output& out, Scalar dt = Scalar(0)) noexcept {
     const bool valid = measured.allFinite();
     if (state_ == JointMoveState::Idle || state_ == JointMoveState::Arrived || state_ == JointMoveState::Stopped) {
       out.velocity.setZero();
@@ -118,7 +119,8 @@ class JointMoveCycle {
       return;
     }
     if ((stop || !valid) && state_ == JointMoveState::Moving) state_ = JointMoveState::Stopping;
-    time_ += config_.period;
+    if (!(dt > Scalar(0)) || !std::isfinite(dt)) dt = config_.period;
+    time_ += dt;
     const JointMoveSample<Dofs, Scalar> s = move_.sample(time_);
     const JointVector position = valid ? measured : s.position;
     const Scalar to_target = (move_.target() - position).cwiseAbs().maxCoeff();
@@ -126,7 +128,7 @@ class JointMoveCycle {
     if (state_ == JointMoveState::Moving && !settling_) {
       want = s.velocity + config_.position_gain * (s.position - position);
     }
-    filter_.step(want, position, limits_, config_.period);
+    filter_.step(want, position, limits_, dt);
     out.velocity = filter_.velocity();
     out.acceleration = filter_.acceleration();
     out.reference = s.position;
