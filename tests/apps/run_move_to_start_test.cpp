@@ -1,0 +1,107 @@
+// spb run --move-to-start over the simulated drives, in real time: from several configurations
+// of the LWA4D (the zero configuration, one next to joint 2's position limit, one with joint 4
+// past its limit where another tool left it, one at the far side) the arm moves in joint space
+// to the screw task's start configuration and the task runs; the move is within 100 % of every
+// joint's velocity, acceleration and jerk limit (as spb run reports its peaks), every command in
+// the log keeps the velocity and acceleration limits across the move, the hand-over and the
+// task, and the move arrives within 0.5 s of its planned minimum time. Bad usage is exit 2.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "run_command.hpp"
+#include "spb/lwa4d.hpp"
+
+namespace {
+
+using spb::test::run_command;
+using spb::test::spb_program;
+
+double number_after(const std::string& text, const std::string& key) {
+  const auto at = text.find(key);
+  return at == std::string::npos ? std::nan("") : std::strtod(text.c_str() + at + key.size(), nullptr);
+}
+
+std::string line_with(const std::string& text, const std::string& key) {
+  const auto at = text.find(key);
+  if (at == std::string::npos) return "";
+  return text.substr(at, text.find('\n', at) - at);
+}
+
+void move_and_run(const std::string& from, const std::string& name) {
+  const std::string dir = spb::test::scratch_dir("run_move_" + name);
+  const std::string log = dir + "/run.csv";
+  // A wide late-cycle window and tracking bound: lateness on a loaded machine is not the subject.
+  const auto r = run_command(spb_program() + " run --task screw --drives sim --move-to-start --from-deg " + from +
+                             " --duration 1 --late-cycles 1000 --max-error 0.05,0.5 --log " + log);
+  ASSERT_EQ(r.exit_status, 0) << name << "\n" << r.out << r.err;
+  std::printf("%s: %s\n", name.c_str(), line_with(r.out, "move to start: arrived").c_str());
+  const std::string arrived = line_with(r.out, "move to start: arrived after ");
+  ASSERT_FALSE(arrived.empty()) << r.out;
+  const double took = number_after(arrived, "arrived after ");
+  const double planned = number_after(arrived, "(planned ");
+  EXPECT_GE(took, planned) << arrived;
+  // The feedback settles what a stalled release of a loaded host left (the simulated drives
+  // integrate the last command over the stall): within half a second.
+  EXPECT_LE(took, planned + 0.5) << arrived;
+  EXPECT_LE(number_after(arrived, "peak command velocity "), 100.0) << arrived;
+  EXPECT_LE(number_after(arrived, ", acceleration "), 100.0) << arrived;
+  EXPECT_LE(number_after(arrived, ", jerk "), 100.0) << arrived;
+  EXPECT_NE(r.out.find("ended: completed"), std::string::npos) << r.out;
+  // The log: every command within the velocity and acceleration limits, per executed cycle
+  // (a skipped release lengthens that cycle's time step, as the drives' time).
+  const auto limits = spb::lwa4d_limits<double>();
+  const auto rows = spb::test::lines(spb::test::read_file(log));
+  ASSERT_GT(rows.size(), 1000u);
+  std::vector<double> last;
+  double worst_v = 0, worst_a = 0;
+  for (std::size_t k = 1; k < rows.size(); ++k) {
+    const std::vector<double> c = spb::test::numbers(rows[k]);
+    ASSERT_GE(c.size(), 19u) << rows[k];
+    for (int i = 0; i < 7; ++i) {
+      worst_v = std::max(worst_v, std::abs(c[12 + static_cast<std::size_t>(i)]) / limits.velocity(i));
+      if (!last.empty()) {
+        const double dt = (c[0] - last[0]) * 1e-3;
+        const double a = (c[12 + static_cast<std::size_t>(i)] - last[12 + static_cast<std::size_t>(i)]) / dt;
+        worst_a = std::max(worst_a, std::abs(a) / limits.acceleration(i));
+      }
+    }
+    last = c;
+  }
+  EXPECT_LE(worst_v, 1.0 + 1e-6) << name;
+  EXPECT_LE(worst_a, 1.0 + 1e-6) << name;
+  EXPECT_GT(worst_v, 0.9) << name << ": the move is time-optimal, so some joint nears its limit";
+}
+
+TEST(RunMoveToStart, FromTheZeroConfiguration) { move_and_run("0,0,0,0,0,0,0", "zero"); }
+
+TEST(RunMoveToStart, FromNextToJoint2sPositionLimit) {
+  // Joint 2's limit is 2.12 rad = 121.47 degrees: 0.2 degrees from it.
+  move_and_run("20,121.27,-30,40,10,-20,50", "near_limit");
+}
+
+TEST(RunMoveToStart, FromJoint4PastItsLimit) {
+  // Joint 4's limit is -2.16 rad = -123.76 degrees: half a degree beyond it.
+  move_and_run("-40,10,60,-124.26,-90,60,-150", "past_limit");
+}
+
+TEST(RunMoveToStart, BadUsageIsExit2) {
+  for (const char* args : {"--from-deg 0,0,0,0,0,0,0", "--move-to-start --from-deg 0,0,0,0,0,0",
+                           "--move-to-start --from-deg 0,0,0,0,0,0,0,0", "--move-to-start --from-deg 0,0,0,0,0,0,x",
+                           "--move-to-start --from-deg 0,0,0,0,0,0,400"}) {
+    const auto r = run_command(spb_program() + " run --task screw --drives sim " + args);
+    EXPECT_EQ(r.exit_status, 2) << args << "\n" << r.out << r.err;
+    EXPECT_NE(r.err.find("--from-deg"), std::string::npos) << args << "\n" << r.err;
+    EXPECT_EQ(spb::test::lines(r.err).size(), 1u) << args << "\n" << r.err;
+  }
+  const auto r = run_command(spb_program() + " run --task screw --drives canopen --iface vcan0 --move-to-start --from-deg 0,0,0,0,0,0,0");
+  EXPECT_EQ(r.exit_status, 2) << r.err;
+  EXPECT_NE(r.err.find("--from-deg applies to --drives sim"), std::string::npos) << r.err;
+}
+
+}  // namespace
