@@ -79,7 +79,8 @@ one cycle per millisecond on CLOCK_MONOTONIC, against the joint drives named by 
             back, mode) and enabled; the drives quick-stop on their own if the master's
             heartbeat stops for 300 ms or the SYNC for about 100 ms. The arm must already
             stand at the start configuration (the flange within 1 mm and 0.5 degrees of the
-            first waypoint); --print-start prints it.
+            first waypoint; --print-start prints it), or give --move-to-start (not yet
+            tested over CANopen).
 --move-to-start first moves the arm from wherever it stands to the start configuration in
 joint space (spb/joint_move_cycle.hpp: all joints start and stop together, time-optimal
 within 95 % of each joint's velocity, acceleration and jerk limits, every command within
