@@ -430,6 +430,7 @@ int sim_main(int argc, char** argv) {
   loop.arm = opt.arm;
   Summary sum;
   Lwa4dVector last_acceleration = Lwa4dVector::Zero();
+  bool ramped_up = false;
   const auto observe = [&](const SimStep& step) {
     const Cycle::Output& out = *step.out;
     const long k = step.k;
@@ -469,7 +470,9 @@ int sim_main(int argc, char** argv) {
       }
     }
     last_acceleration = out.acceleration;
-    if (out.state == TrackingState::Running && out.sigma < sum.min_sigma && out.clock_time > t0 &&
+    // The smallest speed factor after the first ramp up from rest (sigma starts at 0).
+    if (out.state == TrackingState::Running && out.sigma_rate <= 0.0 && out.clock_time > t0) ramped_up = true;
+    if (ramped_up && out.state == TrackingState::Running && out.sigma < sum.min_sigma && out.clock_time > t0 &&
         out.clock_time < trajectory->end_time()) {
       sum.min_sigma = out.sigma;
       sum.min_sigma_time = t0 + t;
