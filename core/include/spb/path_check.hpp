@@ -108,7 +108,7 @@ class PathCheck {
   /// A check on `chain`; call reset() with the arm's limits.
   explicit PathCheck(const Chain<Dofs, Scalar>& chain) noexcept : chain_(chain) {}
 
-  /// Starts a new check against `limits`. Errors: the limits' validate(), NonFinite or
+  /// Starts the check afresh against `limits`. Errors: the limits' validate(), NonFinite or
   /// InvalidArgument (config: jacobian_step <= 0, min_singular_value < 0).
   Status reset(const JointLimits<Dofs, Scalar>& limits, const PathCheckConfig<Scalar>& config = {}) noexcept {
     if (const Status s = limits.validate(); !s.ok()) return s;
