@@ -150,33 +150,37 @@ int check_main(int argc, char** argv) {
   }
   std::printf("; tracking error max %.3g mm, %.3g mrad\n", max_position_error * 1e3, max_orientation_error * 1e3);
 
-  std::printf("  joint  velocity need at the timing       acceleration need at the timing   "
-              "commands: velocity accel.  jerk   position margin\n");
-  for (int i = 0; i < kLwa4dDofs; ++i) {
-    const auto& v = check->need_velocity(i);
-    const auto& a = check->need_acceleration(i);
-    const auto& m = check->margin(i);
-    std::printf("  %-5d  %6.3f rad/s %7s at %7.3f s    %6.3f rad/s^2 %7s at %7.3f s    %7s %7s %7s   "
-                "%.3f rad at %.3f s\n",
-                i + 1, v.value, percent(v.value / limits.velocity(i)).c_str(), v.tau, a.value,
-                percent(a.value / limits.acceleration(i)).c_str(), a.tau,
-                percent(check->command_velocity(i).value / limits.velocity(i)).c_str(),
-                percent(check->command_acceleration(i).value / limits.acceleration(i)).c_str(),
-                percent(check->command_jerk(i).value / limits.jerk(i)).c_str(), m.value, m.tau);
+  if (check->observations() == 0) {
+    std::printf("  joints               not checked: the tracking cycle ran no cycle on the path\n");
+  } else {
+    std::printf("  joint  velocity need at the timing       acceleration need at the timing   "
+                "commands: velocity accel.  jerk   position margin\n");
+    for (int i = 0; i < kLwa4dDofs; ++i) {
+      const auto& v = check->need_velocity(i);
+      const auto& a = check->need_acceleration(i);
+      const auto& m = check->margin(i);
+      std::printf("  %-5d  %6.3f rad/s %7s at %7.3f s    %6.3f rad/s^2 %7s at %7.3f s    %7s %7s %7s   "
+                  "%.3f rad at %.3f s\n",
+                  i + 1, v.value, percent(v.value / limits.velocity(i)).c_str(), v.tau, a.value,
+                  percent(a.value / limits.acceleration(i)).c_str(), a.tau,
+                  percent(check->command_velocity(i).value / limits.velocity(i)).c_str(),
+                  percent(check->command_acceleration(i).value / limits.acceleration(i)).c_str(),
+                  percent(check->command_jerk(i).value / limits.jerk(i)).c_str(), m.value, m.tau);
+    }
+    const auto& s = check->min_singular_value();
+    std::printf("  smallest singular    %.4f at %.3f s (%s)%s\n", s.value, s.tau, where(s.index, s.region).c_str(),
+                s.value < pre.s_min ? ", damped there" : "");
+    const auto& need = check->need();
+    std::printf("  speed factor         the timing needs %.3f for 100 %% of the limits (largest need %s at %.3f s, "
+                "%s); the tracking cycle ran at min %.3f",
+                check->speed_factor_needed(), percent(need.value).c_str(), need.tau,
+                where(need.index, need.region).c_str(), min_sigma);
+    if (min_sigma < 1.0) {
+      std::printf(" at %.3f s", min_sigma_tau);
+      if (min_sigma_joint >= 0) std::printf(" (joint %d)", min_sigma_joint + 1);
+    }
+    std::printf("\n");
   }
-  const auto& s = check->min_singular_value();
-  std::printf("  smallest singular    %.4f at %.3f s (%s)%s\n", s.value, s.tau, where(s.index, s.region).c_str(),
-              s.value < pre.s_min ? ", damped there" : "");
-  const auto& need = check->need();
-  std::printf("  speed factor         the timing needs %.3f for 100 %% of the limits (largest need %s at %.3f s, "
-              "%s); the tracking cycle ran at min %.3f",
-              check->speed_factor_needed(), percent(need.value).c_str(), need.tau,
-              where(need.index, need.region).c_str(), min_sigma);
-  if (min_sigma < 1.0) {
-    std::printf(" at %.3f s", min_sigma_tau);
-    if (min_sigma_joint >= 0) std::printf(" (joint %d)", min_sigma_joint + 1);
-  }
-  std::printf("\n");
 
   const auto& first = check->first_problem();
   const bool feasible = pre.feasible();
@@ -188,12 +192,12 @@ int check_main(int argc, char** argv) {
     const std::string at = where(first.index, first.region);
     switch (first.problem) {
       case PathProblem::Velocity:
-        std::printf("joint %d velocity %.3f rad/s > its limit %.3f rad/s at t = %.3f s (%s)\n", first.joint + 1,
-                    first.value, first.limit, first.tau, at.c_str());
+        std::printf("joint %d velocity %.4f rad/s, %.2f %% of its limit %.3f rad/s, at t = %.3f s (%s)\n",
+                    first.joint + 1, first.value, 100.0 * first.value / first.limit, first.limit, first.tau, at.c_str());
         break;
       case PathProblem::Acceleration:
-        std::printf("joint %d acceleration %.3f rad/s^2 > its limit %.3f rad/s^2 at t = %.3f s (%s)\n",
-                    first.joint + 1, first.value, first.limit, first.tau, at.c_str());
+        std::printf("joint %d acceleration %.4f rad/s^2, %.2f %% of its limit %.3f rad/s^2, at t = %.3f s (%s)\n",
+                    first.joint + 1, first.value, 100.0 * first.value / first.limit, first.limit, first.tau, at.c_str());
         break;
       case PathProblem::PositionLimit:
         std::printf("joint %d at its position limit at t = %.3f s (%s)\n", first.joint + 1, first.tau, at.c_str());

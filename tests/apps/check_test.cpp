@@ -75,6 +75,9 @@ TEST(Check, APathOutOfReachIsInfeasible) {
   r = run_command(spb_program() + " check '" + dir + "/start.csv'");
   EXPECT_EQ(r.exit_status, 1) << r.out << r.err;
   EXPECT_NE(r.out.find("waypoint 1 is out of reach"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("not checked"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("inf"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("nan"), std::string::npos) << r.out;
 }
 
 TEST(Check, BadInputIsOneLineNamingTheInput) {
