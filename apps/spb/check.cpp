@@ -6,10 +6,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <iterator>
 #include <memory>
 #include <string>
 
+#include "spb/atomic_output_file.hpp"
 #include "spb/commands.hpp"
+#include "spb/gnuplot.hpp"
 #include "spb/lwa4d.hpp"
 #include "spb/path_check.hpp"
 #include "spb/preflight.hpp"
@@ -22,7 +26,7 @@ namespace spb::app {
 namespace {
 
 constexpr const char* kCheckHelp = R"(usage: spb check (WAYPOINTS.csv | --task NAME) [--profile parabolic|c2]
-                 [--min-singular S]
+                 [--min-singular S] [--out DIR]
 
 The pre-flight of a task on the Schunk LWA4D, without moving anything: runs the tracking
 cycle (as spb sim does) on the kinematic arm model over the path and reports, per joint,
@@ -42,6 +46,11 @@ Input: a timed waypoint CSV (see spb plan --help) or a built-in task: screw, fig
 Options:
   --profile P       blend profile: parabolic (default) or c2
   --min-singular S  a smallest singular value below S is a problem (default 0: reported only)
+  --out DIR         write DIR/check.csv (per cycle on the path: times, speed factor, each
+                    joint's velocity and acceleration need as a share of its limit, its
+                    position margin, the smallest singular value) and PNG plots (gnuplot):
+                    joint_velocity_need.png, joint_acceleration_need.png (shares against the
+                    100 % line), position_margin.png, singular_value.png, speed_factor.png
 
 Times are path times (the waypoint file's t). Waypoints are numbered from 1.
 
@@ -54,7 +63,53 @@ struct CheckOptions {
   std::string task;
   BlendProfile profile = BlendProfile::Parabolic;
   double min_singular = 0.0;
+  std::string out;
 };
+
+constexpr const char* kCheckOutputs[] = {"check.csv",  "check.gp", "joint_velocity_need.png", "joint_acceleration_need.png",
+                                         "position_margin.png", "singular_value.png", "speed_factor.png"};
+
+// Writes DIR/check.gp and runs gnuplot on it. Returns true, or false after one line on stderr.
+bool write_check_plots(const std::string& dir, const std::string& name, double s_min) {
+  const std::string title = gnuplot_text(name);
+  AtomicOutputFile script;
+  std::string error;
+  if (!script.open(dir + "/check.gp", error)) {
+    std::fprintf(stderr, "spb check: %s\n", error.c_str());
+    return false;
+  }
+  std::FILE* gp = script.file();
+  std::fprintf(gp,
+               "set datafile separator ','\nset terminal pngcairo size 1000,640 noenhanced\n"
+               "set grid\nset key below horizontal maxcols 4\nset xlabel 'path time (s)'\ndata = 'check.csv'\n");
+  const auto joints = [&](int first_column, const char* scale) {
+    for (int i = 0; i < 7; ++i) {
+      // The same colour for a joint in every plot (line type i + 1).
+      std::fprintf(gp, "%sdata u 2:($%d%s) w l lw 2 lt %d t 'joint %d'", i ? ", " : "", first_column + i, scale, i + 1,
+                   i + 1);
+    }
+  };
+  std::fprintf(gp, "set output 'joint_velocity_need.png'\nset title '%s: joint velocity at the given timing'\n"
+               "set ylabel 'share of the velocity limit (%%)'\nplot 100 w l dt 2 lw 3 lc 'gray40' t 'limit', ", title.c_str());
+  joints(4, "*100");
+  std::fprintf(gp, "\nset output 'joint_acceleration_need.png'\nset title '%s: joint acceleration at the given timing'\n"
+               "set ylabel 'share of the acceleration limit (%%)'\nplot 100 w l dt 2 lw 3 lc 'gray40' t 'limit', ", title.c_str());
+  joints(11, "*100");
+  std::fprintf(gp, "\nset output 'position_margin.png'\nset title '%s: distance of each joint to its nearer position limit'\n"
+               "set ylabel 'margin (rad)'\nset yrange [0:*]\nplot ", title.c_str());
+  joints(18, "");
+  std::fprintf(gp, "\nset output 'singular_value.png'\nset title '%s: smallest singular value of the Jacobian'\n"
+               "set ylabel 'sigma_min'\nplot data u 2:25 w l lw 2 t 'smallest singular value', "
+               "%.6g w l dt 2 lw 3 lc 'gray40' t 'damping threshold s_min'\n", title.c_str(), s_min);
+  std::fprintf(gp, "set output 'speed_factor.png'\nset title '%s: speed factor of the tracking cycle (it keeps 20 %% "
+               "of each velocity limit)'\nset xlabel 'time of the run (s)'\nset ylabel 'sigma = d(tau)/dt'\n"
+               "set yrange [0:1.05]\nplot data u 1:3 w l lw 2 t 'speed factor'\n", title.c_str());
+  if (!script.commit(error)) {
+    std::fprintf(stderr, "spb check: %s\n", error.c_str());
+    return false;
+  }
+  return run_gnuplot("check", dir, "check.gp");
+}
 
 int parse_options(int argc, char** argv, CheckOptions& opt) {
   for (int i = 1; i < argc; ++i) {
@@ -77,6 +132,12 @@ int parse_options(int argc, char** argv, CheckOptions& opt) {
                      in_quotes(argv[i]).c_str());
         return 2;
       }
+    } else if (a == "--out" && has_value) {
+      opt.out = argv[++i];
+      if (opt.out.empty()) {
+        std::fprintf(stderr, "spb check: --out needs a folder name\n");
+        return 2;
+      }
     } else if (!a.empty() && a[0] != '-' && opt.input.empty() && opt.task.empty()) {
       opt.input = a;
     } else {
@@ -87,6 +148,13 @@ int parse_options(int argc, char** argv, CheckOptions& opt) {
   if (opt.input.empty() == opt.task.empty()) {
     std::fprintf(stderr, "spb check: give either a waypoint file or --task NAME (see spb check --help)\n");
     return 2;
+  }
+  for (const char* name : kCheckOutputs) {
+    const std::string path = opt.out + "/" + name;
+    if (!opt.out.empty() && !opt.input.empty() && same_file(path, opt.input)) {
+      std::fprintf(stderr, "spb check: output %s is the input file\n", in_quotes(path, kPathEchoBytes).c_str());
+      return 2;
+    }
   }
   return -1;
 }
@@ -120,8 +188,27 @@ int check_main(int argc, char** argv) {
     return status;
   }
   const auto limits = lwa4d_limits<double>();
+  AtomicOutputFile csv;
+  if (!opt.out.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(opt.out, ec);
+    std::string error;
+    if (ec) {
+      std::fprintf(stderr, "spb check: cannot make the folder %s: %s\n", in_quotes(opt.out, kPathEchoBytes).c_str(),
+                   ec.message().c_str());
+      return 1;
+    }
+    if (!csv.open(opt.out + "/check.csv", error)) {
+      std::fprintf(stderr, "spb check: %s\n", error.c_str());
+      return 1;
+    }
+    std::fputs(kPreflightCsvHeader, csv.file());
+  }
   Preflight pre;
-  if (const int status = run_preflight("check", *trajectory, opt.min_singular, pre); status >= 0) return status;
+  if (const int status = run_preflight("check", *trajectory, opt.min_singular, pre, opt.out.empty() ? nullptr : csv.file());
+      status >= 0) {
+    return status;
+  }
   const auto& check = pre.check;
   const auto& start = pre.start;
   const auto& run = pre.run;
@@ -217,6 +304,23 @@ int check_main(int argc, char** argv) {
     std::printf("none\n");
   }
   std::printf("  verdict              %s\n", feasible ? "feasible as timed" : "NOT feasible as timed");
+  if (!opt.out.empty()) {
+    std::string error;
+    if (!csv.commit(error)) {
+      std::fprintf(stderr, "spb check: %s\n", error.c_str());
+      return 1;
+    }
+    const std::string dir = printable(opt.out, kPathEchoBytes);
+    std::printf("  wrote                %s/check.csv\n", dir.c_str());
+    if (!gnuplot_available()) {
+      std::printf("  plots                gnuplot not found: no PNG plots (install gnuplot-nox); CSV written\n");
+    } else {
+      if (!write_check_plots(opt.out, name, pre.s_min)) return 1;
+      for (std::size_t i = 2; i < std::size(kCheckOutputs); ++i) {
+        std::printf("  plot                 %s/%s\n", dir.c_str(), kCheckOutputs[i]);
+      }
+    }
+  }
   return feasible ? 0 : 1;
 }
 

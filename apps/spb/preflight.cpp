@@ -3,13 +3,15 @@
 #include "spb/preflight.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include "spb/lwa4d.hpp"
 
 namespace spb::app {
 
-int run_preflight(const char* command, const TaskTrajectory& trajectory, double min_singular, Preflight& pre) {
+int run_preflight(const char* command, const TaskTrajectory& trajectory, double min_singular, Preflight& pre,
+                  std::FILE* csv) {
   const auto chain = lwa4d_chain<double>();
   const auto limits = lwa4d_limits<double>();
   const Lwa4dVector nominal = lwa4d_nominal<double>();
@@ -67,6 +69,17 @@ int run_preflight(const char* command, const TaskTrajectory& trajectory, double 
     o.acceleration = out.acceleration;
     o.period = kSimPeriod;
     if (const Status s = pre.check->observe(o); !s.ok() && observe_error.ok()) observe_error = s;
+    if (csv != nullptr) {
+      std::fprintf(csv, "%.3f,%.6f,%.6f", t0 + step.t, out.clock_time, out.sigma);
+      const auto& w = pre.check->last_velocity_need();
+      const auto& w_a = pre.check->last_acceleration_need();
+      for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(csv, ",%.6g", std::abs(w(i)) / limits.velocity(i));
+      for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(csv, ",%.6g", std::abs(w_a(i)) / limits.acceleration(i));
+      for (int i = 0; i < kLwa4dDofs; ++i) {
+        std::fprintf(csv, ",%.6g", std::min(limits.upper(i) - o.phi(i), o.phi(i) - limits.lower(i)));
+      }
+      std::fprintf(csv, ",%.6g\n", out.min_singular_value);
+    }
   };
   if (const int status = run_sim_loop(command, trajectory, pre.start.phi, SimLoopOptions{}, *cycle, observe, pre.run);
       status >= 0) {

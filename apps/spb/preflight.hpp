@@ -3,6 +3,7 @@
 // cycle on the kinematic LWA4D over a trajectory (sim_loop.hpp), observed cycle by cycle by a
 // PathCheck (spb/path_check.hpp).
 
+#include <cstdio>
 #include <memory>
 
 #include "spb/path_check.hpp"
@@ -31,8 +32,17 @@ struct Preflight {
   }
 };
 
+/// Header of the rows run_preflight() writes to `csv`.
+inline constexpr const char* kPreflightCsvHeader =
+    "t,tau,sigma,v1,v2,v3,v4,v5,v6,v7,a1,a2,a3,a4,a5,a6,a7,m1,m2,m3,m4,m5,m6,m7,min_singular\n";
+
 /// Runs the pre-flight of `trajectory` (min_singular: PathCheckConfig::min_singular_value).
-/// Returns -1, or an exit status after one line on stderr ("spb COMMAND: ...").
-int run_preflight(const char* command, const TaskTrajectory& trajectory, double min_singular, Preflight& out);
+/// With `csv`, writes one row per cycle on the path (kPreflightCsvHeader: simulated time and
+/// path time (s), the speed factor, each joint's velocity and acceleration need at the path's
+/// timing as a share of its limit, its distance to the nearer position limit (rad), and the
+/// smallest singular value). Returns -1, or an exit status after one line on stderr ("spb
+/// COMMAND: ...").
+int run_preflight(const char* command, const TaskTrajectory& trajectory, double min_singular, Preflight& out,
+                  std::FILE* csv = nullptr);
 
 }  // namespace spb::app

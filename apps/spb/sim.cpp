@@ -2,8 +2,6 @@
 // 1 kHz, as fast as the machine runs. Prints a tracking summary and,
 // with --out, writes CSV files and gnuplot PNG plots.
 
-#include <sys/wait.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -18,6 +16,7 @@
 
 #include "spb/atomic_output_file.hpp"
 #include "spb/commands.hpp"
+#include "spb/gnuplot.hpp"
 #include "spb/latency_stats.hpp"
 #include "spb/lwa4d.hpp"
 #include "spb/port/sim/kinematic_arm.hpp"
@@ -294,21 +293,6 @@ void write_record(const Record& r, std::FILE* traj, std::FILE* joints) {
                static_cast<int>(r.state));
 }
 
-// Quotes a path for /bin/sh.
-std::string shell_quote(const std::string& s) {
-  std::string r = "'";
-  for (const char c : s) r += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return r + "'";
-}
-
-// `text` as the contents of a gnuplot single-quoted string: printable, and ' doubled (the
-// only escape inside such a string, gnuplot manual "Strings").
-std::string gnuplot_text(const std::string& text) {
-  std::string r;
-  for (const char c : printable(text, kPathEchoBytes)) r += c == '\'' ? std::string("''") : std::string(1, c);
-  return r;
-}
-
 // Writes DIR/plots.gp and runs gnuplot on it. Returns true, or false after one line on stderr.
 bool write_plots(const std::string& dir, const std::string& name) {
   const std::string title = gnuplot_text(name);
@@ -384,17 +368,8 @@ bool write_plots(const std::string& dir, const std::string& name) {
     std::fprintf(stderr, "spb sim: %s\n", error.c_str());
     return false;
   }
-  const std::string command = "cd -- " + shell_quote(dir) + " && gnuplot plots.gp >/dev/null 2>&1";
-  const int status = std::system(command.c_str());
-  if (status != 0) {
-    std::fprintf(stderr, "spb sim: gnuplot failed on %s (status %d); the CSV files are written\n",
-                 in_quotes(dir + "/plots.gp", kPathEchoBytes).c_str(), WIFEXITED(status) ? WEXITSTATUS(status) : -1);
-    return false;
-  }
-  return true;
+  return run_gnuplot("sim", dir, "plots.gp");
 }
-
-bool gnuplot_available() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
 
 }  // namespace
 

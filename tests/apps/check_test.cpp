@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <string>
@@ -46,6 +47,30 @@ TEST(Check, Fig5AsTimedIsInfeasibleAndTheFirstProblemNamesJointTimeAndWaypoint) 
   EXPECT_NE(line_with(r.out, "smallest singular").find(" at "), std::string::npos) << r.out;
   EXPECT_NE(line_with(r.out, "path ").find("reachable"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("nan"), std::string::npos) << r.out;
+}
+
+TEST(Check, OutWritesTheNeedsPerCycleAndThePlots) {
+  const std::string dir = spb::test::scratch_dir("check_out");
+  const auto r = run_command(spb_program() + " check --task fig5 --out " + quoted(dir));
+  ASSERT_EQ(r.exit_status, 0) << r.out << r.err;
+  const auto rows = spb::test::lines(spb::test::read_file(dir + "/check.csv"));
+  ASSERT_GT(rows.size(), 10000u);
+  EXPECT_EQ(rows[0], "t,tau,sigma,v1,v2,v3,v4,v5,v6,v7,a1,a2,a3,a4,a5,a6,a7,m1,m2,m3,m4,m5,m6,m7,min_singular");
+  double largest = 0;
+  for (std::size_t k = 1; k < rows.size(); ++k) {
+    const auto c = spb::test::numbers(rows[k]);
+    ASSERT_EQ(c.size(), 25u) << rows[k];
+    for (std::size_t i = 3; i < 17; ++i) largest = std::max(largest, c[i]);
+    for (std::size_t i = 17; i < 24; ++i) EXPECT_GT(c[i], 0.0) << rows[k];
+  }
+  // The same largest share as the report's table (joint 5's velocity, 83.9 %).
+  EXPECT_NEAR(largest, 0.839, 0.001);
+  if (std::system("command -v gnuplot >/dev/null 2>&1") == 0) {
+    for (const char* png : {"joint_velocity_need.png", "joint_acceleration_need.png", "position_margin.png",
+                            "singular_value.png", "speed_factor.png"}) {
+      EXPECT_GT(spb::test::read_file(dir + "/" + png).size(), 1000u) << png;
+    }
+  }
 }
 
 TEST(Check, EveryBuiltInTaskIsFeasible) {

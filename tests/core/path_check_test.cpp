@@ -78,6 +78,8 @@ TEST(PathCheck, RecoversTheJointVelocityAndAccelerationThePathAsksFor) {
     EXPECT_EQ(check.need_velocity(i).tau, 1.5);
     EXPECT_EQ(check.need_velocity(i).index, 2);
     EXPECT_NEAR(check.command_velocity(i).value, std::abs(m.velocity(i)), 1e-15);
+    EXPECT_NEAR(check.last_velocity_need()(i), m.velocity(i), 1e-12) << i;
+    EXPECT_NEAR(check.last_acceleration_need()(i), m.acceleration(i), 1e-5) << i;
   }
   ASSERT_LT(check.need().value, 1.0) << "the example must be within the limits";
   EXPECT_EQ(check.first_problem().problem, spb::PathProblem::None);

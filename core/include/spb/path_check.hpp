@@ -131,6 +131,7 @@ class PathCheck {
     first_ = PathProblemAt<Scalar>{};
     need_ = Peak{};
     previous_acceleration_ = JointVector::Zero();
+    last_velocity_ = last_acceleration_ = JointVector::Zero();
     observations_ = 0;
     return Status();
   }
@@ -197,6 +198,8 @@ class PathCheck {
       set_first(PathProblem::Singular, -1, o, o.min_singular_value, config_.min_singular_value);
     }
     previous_acceleration_ = o.acceleration;
+    last_velocity_ = w;
+    last_acceleration_ = w_a;
     ++observations_;
     return Status();
   }
@@ -223,6 +226,10 @@ class PathCheck {
   }
   /// The first problem in path time (problem None: none).
   [[nodiscard]] const PathProblemAt<Scalar>& first_problem() const noexcept { return first_; }
+  /// w (rad/s) of the last observation: each joint's velocity at the path's timing.
+  [[nodiscard]] const JointVector& last_velocity_need() const noexcept { return last_velocity_; }
+  /// w_a (rad/s^2) of the last observation.
+  [[nodiscard]] const JointVector& last_acceleration_need() const noexcept { return last_acceleration_; }
   /// Observations since reset().
   [[nodiscard]] long observations() const noexcept { return observations_; }
 
@@ -251,6 +258,8 @@ class PathCheck {
   Peak need_{};
   PathProblemAt<Scalar> first_{};
   JointVector previous_acceleration_ = JointVector::Zero();
+  JointVector last_velocity_ = JointVector::Zero();
+  JointVector last_acceleration_ = JointVector::Zero();
   long observations_ = 0;
 };
 
