@@ -36,8 +36,9 @@ std::string line_with(const std::string& text, const std::string& key) {
 void move_and_run(const std::string& from, const std::string& name) {
   const std::string dir = spb::test::scratch_dir("run_move_" + name);
   const std::string log = dir + "/run.csv";
-  // A wide late-cycle window and tracking bound: lateness on a loaded machine is not the subject.
-  const auto r = run_command(spb_program() + " run --task screw --drives sim --move-to-start --from-deg " + from +
+  // A wide late-cycle window and tracking bound: lateness on a loaded machine is not the subject;
+  // --rt (best effort: SCHED_FIFO where permitted) keeps the parallel tests from stalling it.
+  const auto r = run_command(spb_program() + " run --task screw --drives sim --rt --move-to-start --from-deg " + from +
                              " --duration 1 --late-cycles 1000 --max-error 0.05,0.5 --log " + log);
   ASSERT_EQ(r.exit_status, 0) << name << "\n" << r.out << r.err;
   std::printf("%s: %s\n", name.c_str(), line_with(r.out, "move to start: arrived").c_str());
