@@ -456,6 +456,111 @@ TEST(WaypointStream, AFirstWaypointThatArrivesLateStartsAtRestWhenItArrives) {
   EXPECT_EQ(stream.state(), StreamState::Finished);
 }
 
+// A new plan of 2-8 random waypoints replaces the running one at random instants (in linear
+// regions, in blends, at rest, in a stop), 300 times: over every 1 ms step the pose moves by
+// what the velocity explains, the velocity (linear and angular) changes by at most what the
+// largest acceleration explains, and with C2 the acceleration by what the largest jerk explains.
+TEST(WaypointStream, ReplacementsAtRandomInstantsKeepPoseAndTwistContinuous) {
+  for (const BlendProfile profile : {BlendProfile::Parabolic, BlendProfile::C2}) {
+    std::mt19937 rng(profile == BlendProfile::C2 ? 99u : 98u);
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    static WaypointStream<32, double> stream;
+    stream.reset(profile);
+    const std::vector<Waypoint<double>> first = long_path(20, 31u);
+    for (std::size_t i = 0; i < first.size(); ++i) ASSERT_TRUE(stream.append(first[i], i + 1 == first.size()).ok());
+    constexpr double dt = 1e-4;
+    Sample<double> prev = stream.sample(0.0);
+    double max_a = 1e-9, max_alpha = 1e-9, max_jerk = 1e-9, max_angular_jerk = 1e-9;
+    double worst_x = 0, worst_v = 0, worst_omega = 0, worst_a = 0, worst_alpha = 0, worst_q = 0;
+    int replaced = 0;
+    double next_replace = 1.0 + 2.0 * unit(rng);
+    unsigned seed = 1000;
+    for (double t = dt; replaced < 300; t += dt) {
+      if (t >= next_replace) {
+        const int n = 2 + int(unit(rng) * 7);
+        std::vector<Waypoint<double>> plan = long_path(n, seed++);
+        // The first waypoint 0.7-1.7 s ahead: the join may wait for the end of a blend (<= 0.4 s).
+        const double offset = t + 0.7 + unit(rng) - plan[0].t;
+        for (auto& w : plan) {
+          w.t += offset;
+          w.x += prev.x - plan[0].x;  // start near where the reference is
+        }
+        plan[0].tb = std::min(plan[0].tb, 0.05);
+        const Status st = stream.replace(plan, 0.2, unit(rng) < 0.7);
+        ASSERT_TRUE(st.ok()) << to_string(st.error()) << " at " << st.index() << ", t = " << t;
+        ++replaced;
+        next_replace = t + 0.05 + 2.0 * unit(rng);
+      }
+      const Sample<double> s = stream.sample(t);
+      const Sample<double> mid = stream.sample(t);  // the same instant again: the same sample
+      ASSERT_EQ(difference(s, mid), 0.0);
+      max_a = std::max(max_a, s.a.norm());
+      max_alpha = std::max(max_alpha, s.alpha.norm());
+      max_jerk = std::max(max_jerk, s.jerk.norm());
+      max_angular_jerk = std::max(max_angular_jerk, s.angular_jerk.norm());
+      worst_x = std::max(worst_x, (s.x - prev.x - 0.5 * dt * (s.v + prev.v)).norm() / (max_a * dt * dt));
+      worst_q = std::max(worst_q, quat_angle(s.q, prev.q) / (std::max(s.omega.norm(), prev.omega.norm()) * dt + 1e-12));
+      worst_v = std::max(worst_v, (s.v - prev.v).norm() / (max_a * dt));
+      worst_omega = std::max(worst_omega, (s.omega - prev.omega).norm() / (max_alpha * dt));
+      if (profile == BlendProfile::C2) {
+        worst_a = std::max(worst_a, (s.a - prev.a).norm() / (max_jerk * dt));
+        worst_alpha = std::max(worst_alpha, (s.alpha - prev.alpha).norm() / (max_angular_jerk * dt));
+      }
+      prev = s;
+    }
+    // Each ratio is 1 for a change exactly as large as the largest derivative seen allows (a
+    // jump would be orders of magnitude more); the C2 jerk peaks at a window's edge, between
+    // samples, hence the 5 % for a and alpha.
+    EXPECT_LE(worst_x, 1.01);
+    EXPECT_LE(worst_q, 0.5 * 1.01 + 1e-6);  // the 4-D angle moves at |omega| / 2
+    EXPECT_LE(worst_v, 1.01);
+    EXPECT_LE(worst_omega, 1.01);
+    EXPECT_LE(worst_a, 1.05);
+    EXPECT_LE(worst_alpha, 1.05);
+    std::printf("[ stream ] %s: %d replacements, jumps / allowed: x %.3f q %.3f v %.3f omega %.3f a %.3f alpha %.3f\n",
+                profile == BlendProfile::C2 ? "c2" : "parabolic", replaced, worst_x, worst_q, worst_v, worst_omega,
+                worst_a, worst_alpha);
+  }
+}
+
+// A bad replacement plan is refused with its error and the waypoint it names; the running plan
+// goes on exactly as in a stream that never saw it.
+TEST(WaypointStream, ABadReplacementIsRefusedAndThePlanRunsOn) {
+  const std::vector<Waypoint<double>> w = long_path(12, 2u);
+  WaypointStream<16, double> stream;
+  WaypointStream<16, double> clean;
+  for (std::size_t i = 0; i < w.size(); ++i) {
+    ASSERT_TRUE(stream.append(w[i], i + 1 == w.size()).ok());
+    ASSERT_TRUE(clean.append(w[i], i + 1 == w.size()).ok());
+  }
+  const double now = 0.5 * (double(w[4].t) + double(w[5].t));
+  (void)stream.sample(now);
+  (void)clean.sample(now);
+  std::vector<Waypoint<double>> plan = long_path(4, 9u);
+  const double offset = now + 0.5 - plan[0].t;
+  for (auto& p : plan) p.t += offset;
+  std::vector<Waypoint<double>> bad = plan;
+  bad[2].q.coeffs() *= 0.9;
+  EXPECT_EQ(stream.replace(bad, 0.2), Status(Error::NotUnitQuaternion, 2));
+  bad = plan;
+  for (auto& p : bad) p.t -= 0.45;  // the first waypoint before the join knot: in the past
+  EXPECT_EQ(stream.replace(bad, 0.2), Status(Error::NonIncreasingTime, 0));
+  bad = plan;
+  EXPECT_EQ(stream.replace(bad, 0.8), Status(Error::BlendOverlap, 0));  // the join blend cannot fit
+  bad[3].tb = 10.0;
+  EXPECT_EQ(stream.replace(bad, 0.2), Status(Error::BlendOverlap, 3));
+  EXPECT_EQ(stream.replace(plan, 0.0), Status(Error::NonPositiveBlend, -1));
+  EXPECT_EQ(stream.replace(std::span<const Waypoint<double>>(), 0.2), Status(Error::TooFewWaypoints, -1));
+  const std::vector<Waypoint<double>> many = long_path(20, 9u);
+  EXPECT_EQ(stream.replace(many, 0.2).error(), Error::CapacityExceeded);
+  for (double t = now; t < double(w.back().t) + 0.1; t += 0.001) {
+    const Sample<double> a = stream.sample(t);
+    const Sample<double> b = clean.sample(t);
+    ASSERT_EQ(difference(a, b), 0.0) << t;
+  }
+  EXPECT_EQ(stream.state(), StreamState::Finished);
+}
+
 TEST(WaypointStream, AppendingAndSamplingMakeNoAllocations) {
   const std::vector<Waypoint<double>> w = long_path(2'000, 8u);
   static WaypointStream<16, double, 16> stream;

@@ -44,6 +44,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <span>
 #include <type_traits>
 
 #include "spb/blend_piece.hpp"
@@ -119,6 +120,19 @@ class WaypointStream {
   /// when the waypoint waits for a stop in progress (taken in at rest). Do not mix with push()
   /// while the queue holds items. O(1), real-time safe.
   Status append(const Waypoint<Scalar>& w, bool last = false) noexcept;
+
+  /// Sampling thread: replaces the plan by `plan` (times on the stream's clock, the clock of
+  /// sample(); later pushes continue it on that clock: time_shift() becomes 0), joining it from
+  /// the reference's current state: from the last sampled instant in a linear region, from the
+  /// end of the blend being sampled otherwise (at rest: from rest). The join is a blend of
+  /// `join_blend` s around a knot on the current segment's extension, so pose and twist (and,
+  /// C2, acceleration) stay continuous, as at any blend. `last`: the plan ends at rest on its
+  /// last waypoint. Waypoints queued or waiting are dropped. Errors, with the stream unchanged
+  /// (index: the plan's waypoint): TooFewWaypoints (empty plan, or nothing sampled yet),
+  /// CapacityExceeded (the plan does not fit in the ring beside the knots in use),
+  /// NonPositiveBlend (join_blend, index -1), NonIncreasingTime (plan[0].t not after the join
+  /// knot: in the past), the checks of the file comment. O(plan size), real-time safe.
+  Status replace(std::span<const Waypoint<Scalar>> plan, Scalar join_blend, bool last = true) noexcept;
 
   /// Sampling thread: takes in queued waypoints, advances to t (s, non-decreasing), retires the
   /// pieces before it and evaluates the reference at t: every field (Eval::Jerk), derivatives
@@ -361,6 +375,92 @@ bool WaypointStream<Capacity, Scalar, QueueCapacity>::append_to_open(const Accep
   }
   anchor_ = a;
   return true;
+}
+
+template <int Capacity, class Scalar, std::size_t QueueCapacity>
+Status WaypointStream<Capacity, Scalar, QueueCapacity>::replace(std::span<const Waypoint<Scalar>> plan,
+                                                                Scalar join_blend, bool last) noexcept {
+  if (plan.empty() || phase_ == Phase::Empty) return Status(Error::TooFewWaypoints);
+  if (!(join_blend > Scalar(0)) || !detail::all_finite<Scalar>(join_blend)) return Status(Error::NonPositiveBlend);
+  const Scalar half = Scalar(0.5);
+  // Where the join blend starts and the knot m whose outgoing segment it extends.
+  std::uint64_t m = cur_;
+  Scalar start = t_last_;
+  if (phase_ == Phase::Blend) start = knot(cur_).blend.end;
+  if (phase_ == Phase::Rest) start = std::max(t_last_, knot(cur_).t);
+  const Scalar t_join = start + half * join_blend;
+  // Room: the knots kept (up to m), the join knot, the plan's, its end.
+  const std::uint64_t kept = m + 1 - tail_;
+  if (kept + 1 + plan.size() + 1 + (phase_ == Phase::Rest ? 1 : 0) > kCapacity) {
+    return Status(Error::CapacityExceeded, static_cast<std::int32_t>(plan.size()));
+  }
+  // Every waypoint checked first, against the join knot and then its predecessor.
+  for (std::size_t i = 0; i < plan.size(); ++i) {
+    const Waypoint<Scalar>& w = plan[i];
+    const auto index = static_cast<std::int32_t>(i);
+    const bool ends = last && i + 1 == plan.size();
+    if (!detail::all_finite(w)) return Status(Error::NonFinite, index);
+    if (!(std::abs(w.q.norm() - Scalar(1)) <= kUnitNormTolerance)) return Status(Error::NotUnitQuaternion, index);
+    if (!(w.tb > Scalar(0))) return Status(Error::NonPositiveBlend, index);
+    const Scalar previous_t = i == 0 ? t_join : plan[i - 1].t;
+    const Scalar previous_end = i == 0 ? start + join_blend : plan[i - 1].t + half * plan[i - 1].tb;
+    if (!(w.t > previous_t)) return Status(Error::NonIncreasingTime, index);
+    if (!(previous_end <= w.t - (ends ? w.tb : half * w.tb))) return Status(Error::BlendOverlap, index);
+  }
+  // Drop what was to come: queued and waiting waypoints, the knots after m.
+  Item item{};
+  while (queue_.try_pop(item)) {
+  }
+  has_pending_ = false;
+  const std::int32_t join_index = knot(cur_).index;
+  if (phase_ == Phase::Rest) {
+    if (!open_from_rest(cur_, start, join_blend, join_index)) return Status(Error::NonFinite, -1);
+  } else {
+    // The join knot on the extension of segment m at t_join; segment m re-aimed at it (the
+    // same axis and rates, to round-off), and blend m with it when it is being sampled.
+    Knot& from = knot(m);
+    const Scalar tau = t_join - from.t;
+    const SinCos<Scalar> phi = sin_cos(tau * from.segment.theta_rate);
+    Quaternion q;
+    q.coeffs() = phi.cos * from.q.coeffs() + phi.sin * from.segment.turn_start;
+    q.coeffs() /= q.norm();
+    const Vector3 x = from.x + tau * from.segment.velocity;
+    Segment segment;
+    Blend blend = from.blend;
+    if (!detail::make_segment(from.q, q, from.x, x, tau, segment)) return Status(Error::NonFinite, -1);
+    if (phase_ == Phase::Blend &&
+        !detail::make_blend(from.x, knot(m - 1).segment, segment, from.t - knot(m - 1).t, tau, from.blend.tb,
+                            from.blend.start, from.blend.end, blend)) {
+      return Status(Error::NonFinite, -1);
+    }
+    from.segment = segment;
+    from.blend = blend;
+    Knot& join = knot(m + 1);
+    join.q = q;
+    join.x = x;
+    join.t = t_join;
+    join.index = join_index;
+    join.has_blend = true;
+    join.blend.tb = join_blend;
+    join.blend.start = start;
+    join.blend.end = start + join_blend;
+    head_ = m + 2;
+    open_knot_ = m + 1;
+    open_ = true;
+  }
+  shift_ = Scalar(0);
+  for (std::size_t i = 0; i < plan.size(); ++i) {
+    Accepted a{plan[i], static_cast<std::int32_t>(std::min<std::uint64_t>(offered_ - refused_,
+                                                                        std::numeric_limits<std::int32_t>::max())),
+               last && i + 1 == plan.size()};
+    ++offered_;
+    a.w.q.coeffs() /= a.w.q.norm();
+    const Quaternion& previous = i == 0 ? knot(open_knot_).q : checked_.w.q;
+    if (a.w.q.coeffs().dot(previous.coeffs()) < Scalar(0)) a.w.q.coeffs() = -a.w.q.coeffs();
+    checked_ = a;
+    if (!append_to_open(a)) return Status(Error::NonFinite, static_cast<std::int32_t>(i));
+  }
+  return Status();
 }
 
 template <int Capacity, class Scalar, std::size_t QueueCapacity>
