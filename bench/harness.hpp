@@ -70,6 +70,7 @@ struct Case {
 void add_peer_eigen_cases(std::vector<Case>& cases);
 void add_peer_kdl_cases(std::vector<Case>& cases);
 void add_spb_trajectory_cases(std::vector<Case>& cases);
+void add_spb_stream_cases(std::vector<Case>& cases);
 void add_spb_control_cases(std::vector<Case>& cases);
 
 }  // namespace spb::bench

@@ -52,6 +52,7 @@ std::vector<Case> all_cases() {
                    "harness overhead (next input, keep result; included in every row)", "", true,
                    kPeriod, "", 0, make_overhead});
   add_spb_trajectory_cases(cases);
+  add_spb_stream_cases(cases);
   add_spb_control_cases(cases);
   add_peer_eigen_cases(cases);
 #ifdef SPB_BENCH_HAVE_KDL
