@@ -24,6 +24,10 @@
 // duration and speed the producer gave it (time_shift() tells by how much). A waypoint after
 // one pushed with `last` starts a new path from rest the same way.
 //
+// Replacing the plan (replace()). The reference leaves its current segment through a blend
+// around a join knot on that segment's extension, then follows the new waypoints. The segment
+// being sampled is re-aimed at the join knot: the same axis, rates and line, to round-off.
+//
 // Validation (each against the previous accepted waypoint, in the producer's times, the same
 // rules as Trajectory::generate): NonFinite, NotUnitQuaternion, NonPositiveBlend,
 // NonIncreasingTime (a time not after the previous one's: in the past of the stream), BlendOverlap
