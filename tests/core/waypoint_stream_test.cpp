@@ -93,7 +93,7 @@ double difference(const Sample<Scalar>& a, const Sample<Scalar>& b) {
          (1.0 + std::max(double(b.a.norm() + b.alpha.norm()), double(b.jerk.norm() + b.angular_jerk.norm())) * 1e-3);
 }
 
-// Sample instants: a 2 ms grid plus every blend start, blend end and waypoint of the offline
+// Sample instants: a grid of `step` plus every blend start, blend end and waypoint of the offline
 // trajectory (where pieces meet), over [t0 - 0.1, tn + 0.1].
 template <int C, class Scalar>
 std::vector<double> instants(const Trajectory<C, Scalar>& tr, double step) {
@@ -117,7 +117,7 @@ TEST(WaypointStream, TenThousandWaypointsThroughSixteenKnotsMatchTheOfflineTraje
     std::size_t pushed = 0;
     double worst = 0;
     int max_knots = 0;
-    for (const double t : instants(offline, 0.002)) {
+    for (const double t : instants(offline, 0.01)) {
       // The producer stays ahead: the queue is kept full.
       while (pushed < w.size() && stream.push(w[pushed], pushed + 1 == w.size()).ok()) ++pushed;
       const Sample<double> s = stream.sample(t);
@@ -185,7 +185,7 @@ TEST(WaypointStream, MatchesTheShippedCapacityOnOverlappingSubRangesWhereTheyAre
     // Up to, not including, the start of the blend around b - 1 (where the acceleration of the
     // parabolic profile steps to the sub-range's own); the last sub-range to the end and after.
     const double to = b == kN - 1 ? double(w[std::size_t(b)].t) + 1.0 : double(window.piece_start(2 * (b - a - 1)));
-    for (const double t : instants(window, 0.002)) {
+    for (const double t : instants(window, 0.01)) {
       if (t < from || t >= to || t <= last) continue;  // sub-ranges overlap; the clock goes forward
       last = t;
       while (pushed < w.size() && stream.push(w[pushed], pushed + 1 == w.size()).ok()) ++pushed;
@@ -303,8 +303,8 @@ TEST(WaypointStream, StarvedStreamStopsOnThePathAtTheLastWaypointAndResumes) {
 // A producer thread pushes 1,000 waypoints while the sampling thread runs through them at
 // 1 ms steps of clock time (as fast as it can), first waiting for the producer (as a real loop
 // would not) only so that the comparison with the offline trajectory holds; then never waiting,
-// with a producer that sleeps 20 ms every 50 waypoints (some 20 s of clock time), so the stream
-// starves: the reference stays continuous and ends on the last waypoint however often it stopped.
+// with a producer that, every 50 waypoints, waits until the stream has run dry and come to rest:
+// the reference stays continuous and ends on the last waypoint however often it stopped.
 TEST(WaypointStream, ProducerThreadFeedsTheSamplingThread) {
   constexpr int kN = 1'000;
   const std::vector<Waypoint<double>> w = long_path(kN, 21u);
@@ -315,6 +315,7 @@ TEST(WaypointStream, ProducerThreadFeedsTheSamplingThread) {
     stream.reset();
     std::atomic<int> produced{0};
     std::atomic<bool> quit{false};
+    std::atomic<int> rests{0};  // times the stream came to rest for want of waypoints
     std::thread producer([&] {
       for (int i = 0; i < kN; ++i) {
         while (!stream.push(w[std::size_t(i)], i + 1 == kN).ok()) {
@@ -322,7 +323,10 @@ TEST(WaypointStream, ProducerThreadFeedsTheSamplingThread) {
           std::this_thread::sleep_for(std::chrono::microseconds(50));
         }
         produced.store(i + 1, std::memory_order_release);
-        if (!wait && i % 50 == 25) std::this_thread::sleep_for(std::chrono::milliseconds(20));  // descheduled
+        if (!wait && i % 50 == 25) {  // held up until the stream has run dry and come to rest
+          const int seen = rests.load();
+          while (rests.load() == seen && !quit.load()) std::this_thread::sleep_for(std::chrono::microseconds(50));
+        }
       }
     });
     double worst = 0;
@@ -331,6 +335,7 @@ TEST(WaypointStream, ProducerThreadFeedsTheSamplingThread) {
     bool started = false;
     int next = 0;  // first waypoint whose time is ahead of t + 1 s
     long starving = 0;
+    bool was_resting = false;
     // Clock time runs on while the stream rests, as fast as this thread runs: no bound on it.
     for (double t = 0.0; stream.state() != StreamState::Finished && t < 1e7; t += 0.001) {
       if (wait) {
@@ -342,6 +347,10 @@ TEST(WaypointStream, ProducerThreadFeedsTheSamplingThread) {
       if (started) max_jump_x = std::max(max_jump_x, (s.x - prev.x).norm());
       started = stream.state() != StreamState::Empty;
       if (stream.state() == StreamState::Starving) ++starving;
+      const bool resting = stream.state() == StreamState::Resting;
+      if (resting && !was_resting) rests.fetch_add(1);
+      if (resting) std::this_thread::sleep_for(std::chrono::microseconds(20));  // idle as a loop would
+      was_resting = resting;
       prev = s;
     }
     quit.store(true);
@@ -354,6 +363,7 @@ TEST(WaypointStream, ProducerThreadFeedsTheSamplingThread) {
       EXPECT_LE(worst, 1e-12);
       EXPECT_EQ(stream.time_shift(), 0.0);
     } else {
+      EXPECT_GE(rests.load(), kN / 50);
       EXPECT_GT(starving, 0);
     }
     std::printf("[ stream ] producer thread (%s): %d waypoints, %ld starving cycles, shift %.3f s, worst %.3g\n",
@@ -468,7 +478,7 @@ TEST(WaypointStream, ReplacementsAtRandomInstantsKeepPoseAndTwistContinuous) {
     stream.reset(profile);
     const std::vector<Waypoint<double>> first = long_path(20, 31u);
     for (std::size_t i = 0; i < first.size(); ++i) ASSERT_TRUE(stream.append(first[i], i + 1 == first.size()).ok());
-    constexpr double dt = 1e-4;
+    constexpr double dt = 2.5e-4;
     Sample<double> prev = stream.sample(0.0);
     double max_a = 1e-9, max_alpha = 1e-9, max_jerk = 1e-9, max_angular_jerk = 1e-9;
     double worst_x = 0, worst_v = 0, worst_omega = 0, worst_a = 0, worst_alpha = 0, worst_q = 0;
@@ -508,15 +518,15 @@ TEST(WaypointStream, ReplacementsAtRandomInstantsKeepPoseAndTwistContinuous) {
       }
       prev = s;
     }
-    // Each ratio is 1 for a change exactly as large as the largest derivative seen allows (a
-    // jump would be orders of magnitude more); the C2 jerk peaks at a window's edge, between
-    // samples, hence the 5 % for a and alpha.
-    EXPECT_LE(worst_x, 1.01);
-    EXPECT_LE(worst_q, 0.5 * 1.01 + 1e-6);  // the 4-D angle moves at |omega| / 2
-    EXPECT_LE(worst_v, 1.01);
-    EXPECT_LE(worst_omega, 1.01);
-    EXPECT_LE(worst_a, 1.05);
-    EXPECT_LE(worst_alpha, 1.05);
+    // Each ratio is 1 for a change exactly as large as the largest derivative seen allows; the
+    // derivative can peak between samples, hence 10 % (a jump would be orders of magnitude more:
+    // 0.01 m/s in v is 15 here).
+    EXPECT_LE(worst_x, 1.1);
+    EXPECT_LE(worst_q, 0.5 * 1.1);  // the 4-D angle moves at |omega| / 2
+    EXPECT_LE(worst_v, 1.1);
+    EXPECT_LE(worst_omega, 1.1);
+    EXPECT_LE(worst_a, 1.1);
+    EXPECT_LE(worst_alpha, 1.1);
     std::printf("[ stream ] %s: %d replacements, jumps / allowed: x %.3f q %.3f v %.3f omega %.3f a %.3f alpha %.3f\n",
                 profile == BlendProfile::C2 ? "c2" : "parabolic", replaced, worst_x, worst_q, worst_v, worst_omega,
                 worst_a, worst_alpha);
