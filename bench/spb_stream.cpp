@@ -1,8 +1,11 @@
 // spb waypoint stream rows: the per-cycle sample of a WaypointStream<16> marching at 1 kHz
 // through an endless streamed path (the intake of its waypoints amortised in), next to the
 // offline Trajectory<64> marching at 1 kHz through the same waypoints (its peer: the issue's
-// "per-cycle sample cost unchanged"), and the cost of appending one waypoint.
+// "per-cycle sample cost unchanged"), and the cost of appending one waypoint and of replacing
+// the plan.
+#include <array>
 #include <memory>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -84,6 +87,30 @@ std::unique_ptr<Runner> make_stream_append() {
   return make_runner(eval, verify);
 }
 
+std::unique_ptr<Runner> make_stream_replace() {
+  auto s = std::make_shared<Feed>();
+  s->pattern = waypoints_of<double>(random_path(kCapacity));
+  for (; s->next < 8; ++s->next) (void)s->stream.append(endless(s->pattern, s->next));
+  auto eval = [s] {
+    // A plan of 4 waypoints 0.5 s apart from 0.6 s on replaces the running one, joined by a
+    // 0.2 s blend; then one sample 1 s on.
+    std::array<Waypoint<double>, 4> plan{};
+    for (std::size_t i = 0; i < plan.size(); ++i) {
+      plan[i] = endless(s->pattern, s->next + static_cast<long>(i));
+      plan[i].t = s->t + 0.6 + 0.5 * static_cast<double>(i);
+      plan[i].tb = 0.2;
+    }
+    s->next += 1;
+    const bool ok = s->stream.replace(plan, 0.2, false).ok();
+    s->t += 1.0;
+    return std::pair<bool, Sample<double>>(ok, s->stream.template evaluate<Eval::Acceleration>(s->t));
+  };
+  auto verify = [](const std::pair<bool, Sample<double>>& r) {
+    return r.first && r.second.x.allFinite() ? std::string() : std::string("replace refused");
+  };
+  return make_runner(eval, verify);
+}
+
 }  // namespace
 
 void add_spb_stream_cases(std::vector<Case>& cases) {
@@ -99,6 +126,8 @@ void add_spb_stream_cases(std::vector<Case>& cases) {
       "spb.march.pva.d", make_stream_march);
   row("spb.stream.append.d", "spb WaypointStream<16> append one waypoint + one sample 1 s on, double",
       "spb.stream.pva.d", make_stream_append);
+  row("spb.stream.replace.d", "spb WaypointStream<16> replace the plan by 4 waypoints + one sample 1 s on, double",
+      "spb.stream.append.d", make_stream_replace);
 }
 
 }  // namespace spb::bench
