@@ -204,6 +204,7 @@ Status CanopenJoint::initialise(Nanoseconds now) noexcept {
   fault_cause_ = JointFault::None;
   fault_code_ = 0;
   have_statusword_ = false;
+  have_position_ = false;
   received_ = 0;
   misses_ = 0;
   step_ = 0;
@@ -336,6 +337,7 @@ void CanopenJoint::on_tpdo3(const CanFrame& f, Nanoseconds now) noexcept {
   position_ = static_cast<std::int32_t>(get_u32(&f.data[0]));
   velocity_ = static_cast<std::int32_t>(get_u32(&f.data[4]));
   stamp_ = now;
+  have_position_ = true;
   received_ |= kTpdo3Bit;
 }
 
@@ -540,6 +542,10 @@ Status CanopenJoint::exchange(double period_s) noexcept {
     ip_position_ = position_;
   }
   ip_target_ = static_cast<std::int32_t>(std::lround(ip_position_));
+  // No set-point the master does not know: until the drive's first position (TPDO3) of this
+  // session has arrived, no RPDO goes out (the drive waits in its state, and the ip target
+  // sent before 'ip mode active' is always the drive's own position).
+  if (!have_position_) return {};
   CanFrame f = make_frame(kRpdo1Base + config_.node_id, 8);
   put_u16(&f.data[0], cw);
   put_u16(&f.data[2], static_cast<std::uint16_t>(vl));

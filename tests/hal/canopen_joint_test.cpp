@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <map>
 #include <tuple>
@@ -168,7 +169,14 @@ TEST_F(JointRig, StartUpSequenceIsExact) {
 
 TEST_F(JointRig, ControlwordWalkToOperationEnabled) {
   start();
-  EXPECT_EQ(cycle(0x0040), 0x0006);  // first RPDO, no statusword yet: shutdown already sent by SDO
+  // The first exchange: the drive has not reported its position yet, so no RPDO goes out (a
+  // set-point the master does not know is never sent; shutdown was already written by SDO).
+  const auto rpdos = [&] {
+    return std::count_if(bus.sent.begin(), bus.sent.end(), [](const CanFrame& f) { return f.id == 0x203U; });
+  };
+  const auto before = rpdos();
+  cycle(0x0040);
+  EXPECT_EQ(rpdos(), before);
   EXPECT_EQ(cycle(0x0021), 0x0006);  // switch on disabled -> shutdown
   EXPECT_EQ(cycle(0x0033), 0x0007);  // ready -> switch on
   EXPECT_EQ(cycle(0x0237), 0x000F);  // switched on -> enable operation

@@ -247,6 +247,7 @@ class CanopenJoint {
   bool awaiting_tpdo_ = false;
   bool fresh_ = false;
   bool have_statusword_ = false;
+  bool have_position_ = false;  // a TPDO3 (position) arrived in this session
   bool halt_ = false;
   std::uint8_t received_ = 0;
   std::uint32_t misses_ = 0;
