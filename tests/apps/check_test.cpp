@@ -14,16 +14,9 @@
 namespace {
 
 using spb::test::run_command;
+using spb::test::shell_quoted;
 using spb::test::spb_program;
 
-// 'path' for the shell, built without operator+ on a literal (g++ 12 -Wrestrict false positive).
-std::string quoted(const std::string& path) {
-  std::string r;
-  r += '\'';
-  r += path;
-  r += '\'';
-  return r;
-}
 
 std::string line_with(const std::string& text, const std::string& key) {
   const auto at = text.find(key);
@@ -51,7 +44,7 @@ TEST(Check, Fig5AsTimedIsInfeasibleAndTheFirstProblemNamesJointTimeAndWaypoint) 
 
 TEST(Check, OutWritesTheNeedsPerCycleAndThePlots) {
   const std::string dir = spb::test::scratch_dir("check_out");
-  const auto r = run_command(spb_program() + " check --task fig5 --out " + quoted(dir));
+  const auto r = run_command(spb_program() + " check --task fig5 --out " + shell_quoted(dir));
   ASSERT_EQ(r.exit_status, 0) << r.out << r.err;
   const auto rows = spb::test::lines(spb::test::read_file(dir + "/check.csv"));
   ASSERT_GT(rows.size(), 10000u);
@@ -115,12 +108,12 @@ TEST(Check, BadInputIsOneLineNamingTheInput) {
     std::string names;
   } cases[] = {
       {"", "spb check: give either"},
-      {quoted(dir + "/missing.csv"), "missing.csv"},
-      {quoted(dir + "/untimed.csv"), "untimed.csv"},
-      {quoted(dir + "/nan.csv"), "nan.csv:2"},
-      {quoted(dir + "/late.csv"), "late.csv:3"},
+      {shell_quoted(dir + "/missing.csv"), "missing.csv"},
+      {shell_quoted(dir + "/untimed.csv"), "untimed.csv"},
+      {shell_quoted(dir + "/nan.csv"), "nan.csv:2"},
+      {shell_quoted(dir + "/late.csv"), "late.csv:3"},
       {"--task nosuch", "nosuch"},
-      {"--task screw " + quoted(dir + "/untimed.csv"), "unexpected argument"},
+      {"--task screw " + shell_quoted(dir + "/untimed.csv"), "unexpected argument"},
       {"--task screw --profile cubic", "--profile"},
       {"--task screw --min-singular -1", "--min-singular"},
       {"--task screw --frobnicate", "--frobnicate"},

@@ -22,18 +22,13 @@ namespace {
 using spb::test::lines;
 using spb::test::read_file;
 using spb::test::run_command;
+using spb::test::shell_quoted;
 using spb::test::scratch_dir;
 using spb::test::spb_program;
 using spb::test::write_file;
 
 std::string fig5() { return std::string(SPB_SOURCE_DIR) + "/examples/fig5.csv"; }
 
-// `s` quoted for /bin/sh.
-std::string shell_quoted(const std::string& s) {
-  std::string r = "'";
-  for (const char c : s) r += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return r + "'";
-}
 
 bool gnuplot_available() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
 

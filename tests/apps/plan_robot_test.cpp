@@ -19,16 +19,9 @@
 namespace {
 
 using spb::test::run_command;
+using spb::test::shell_quoted;
 using spb::test::spb_program;
 
-// 'path' for the shell, built without operator+ on a literal (g++ 12 -Wrestrict false positive).
-std::string quoted(const std::string& path) {
-  std::string r;
-  r += '\'';
-  r += path;
-  r += '\'';
-  return r;
-}
 
 std::string fig5() { return std::string(SPB_SOURCE_DIR) + "/examples/fig5.csv"; }
 
@@ -160,10 +153,10 @@ TEST(PlanRobot, BadInputIsOneLineAndNothingWritten) {
     std::string args;
     std::string says;
   } cases[] = {
-      {quoted(fig5()) + " --robot ur5", "--robot needs lwa4d"},
-      {quoted(fig5()) + " --robot", "--robot needs lwa4d"},
-      {quoted(dir + "/far_start.csv") + " --robot lwa4d", "far_start.csv: waypoint 1 is out of reach"},
-      {quoted(dir + "/far_end.csv") + " --robot lwa4d", "far_end.csv:2: the LWA4D cannot follow the path"},
+      {shell_quoted(fig5()) + " --robot ur5", "--robot needs lwa4d"},
+      {shell_quoted(fig5()) + " --robot", "--robot needs lwa4d"},
+      {shell_quoted(dir + "/far_start.csv") + " --robot lwa4d", "far_start.csv: waypoint 1 is out of reach"},
+      {shell_quoted(dir + "/far_end.csv") + " --robot lwa4d", "far_end.csv:2: the LWA4D cannot follow the path"},
   };
   for (const auto& c : cases) {
     const auto r = run_command(spb_program() + " plan " + c.args + " --emit-waypoints '" + dir + "/out.csv'");

@@ -16,6 +16,21 @@
 
 namespace {
 
+// Three waypoints 1 s apart (0.4 s blends) from pose p0: steps of 5 cm in x and -3 cm in z,
+// each turned `turn` rad further about z.
+template <class Scalar>
+std::array<spb::Waypoint<Scalar>, 3> three_waypoints(const spb::Pose<Scalar>& p0, Scalar turn) {
+  std::array<spb::Waypoint<Scalar>, 3> w;
+  for (int i = 0; i < 3; ++i) {
+    auto& wp = w[static_cast<std::size_t>(i)];
+    wp.t = Scalar(i);
+    wp.tb = Scalar(0.4);
+    wp.x = p0.x + Eigen::Matrix<Scalar, 3, 1>(Scalar(0.05) * Scalar(i), Scalar(0), Scalar(-0.03) * Scalar(i));
+    wp.q = Eigen::Quaternion<Scalar>(Eigen::AngleAxis<Scalar>(turn * Scalar(i), Eigen::Matrix<Scalar, 3, 1>::UnitZ())) * p0.q;
+  }
+  return w;
+}
+
 template <class Scalar>
 void run_cycles() {
   using Vector7 = Eigen::Matrix<Scalar, 7, 1>;
@@ -24,14 +39,7 @@ void run_cycles() {
   ASSERT_TRUE(controller.configure({}, spb::lwa4d_limits<Scalar>(), spb::lwa4d_nominal<Scalar>()).ok());
   Vector7 phi = spb::lwa4d_nominal<Scalar>();
   const spb::Pose<Scalar> p0 = chain.forward_kinematics(phi);
-  std::array<spb::Waypoint<Scalar>, 3> w;
-  for (int i = 0; i < 3; ++i) {
-    auto& wp = w[static_cast<std::size_t>(i)];
-    wp.t = Scalar(i);
-    wp.tb = Scalar(0.4);
-    wp.x = p0.x + Eigen::Matrix<Scalar, 3, 1>(Scalar(0.05) * Scalar(i), Scalar(0), Scalar(-0.03) * Scalar(i));
-    wp.q = Eigen::Quaternion<Scalar>(Eigen::AngleAxis<Scalar>(Scalar(0.3) * Scalar(i), Eigen::Matrix<Scalar, 3, 1>::UnitZ())) * p0.q;
-  }
+  const std::array<spb::Waypoint<Scalar>, 3> w = three_waypoints(p0, Scalar(0.3));
   spb::Trajectory<8, Scalar> trajectory;
   ASSERT_TRUE(trajectory.generate(w).ok());
   spb::TrajectoryCursor cursor;
@@ -59,14 +67,7 @@ void run_tracking_cycles() {
   ASSERT_TRUE(cycle.configure({}, {}, spb::lwa4d_limits<Scalar>(), spb::lwa4d_nominal<Scalar>()).ok());
   Vector7 phi = spb::lwa4d_nominal<Scalar>();
   const spb::Pose<Scalar> p0 = chain.forward_kinematics(phi);
-  std::array<spb::Waypoint<Scalar>, 3> w;
-  for (int i = 0; i < 3; ++i) {
-    auto& wp = w[static_cast<std::size_t>(i)];
-    wp.t = Scalar(i);
-    wp.tb = Scalar(0.4);
-    wp.x = p0.x + Eigen::Matrix<Scalar, 3, 1>(Scalar(0.05) * Scalar(i), Scalar(0), Scalar(-0.03) * Scalar(i));
-    wp.q = p0.q;
-  }
+  const std::array<spb::Waypoint<Scalar>, 3> w = three_waypoints(p0, Scalar(0));
   spb::Trajectory<spb::kDefaultTrajectoryCapacity, Scalar> trajectory;
   ASSERT_TRUE(trajectory.generate(w).ok());
   ASSERT_TRUE(cycle.start(trajectory).ok());

@@ -71,4 +71,20 @@ std::string spb_program() {
   return emulator.empty() ? program : emulator + " " + program;
 }
 
+std::string shell_quoted(const std::string& s) {
+  // Appended piece by piece: g++ 12 for aarch64 reads "'" + std::string as an overlapping
+  // memcpy (-Wrestrict).
+  std::string r;
+  r += '\'';
+  for (const char c : s) {
+    if (c == '\'') {
+      r += "'\\''";
+    } else {
+      r += c;
+    }
+  }
+  r += '\'';
+  return r;
+}
+
 }  // namespace spb::test

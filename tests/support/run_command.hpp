@@ -16,6 +16,9 @@ struct CommandResult {
 /// Runs `command` with /bin/sh (arguments must already be quoted) and waits for it.
 CommandResult run_command(const std::string& command);
 
+/// `s` quoted for /bin/sh (single quotes; a quote inside becomes '\'').
+std::string shell_quoted(const std::string& s);
+
 /// Shell command that starts the built `spb` program (its path, behind the emulator when
 /// cross-compiled).
 std::string spb_program();
