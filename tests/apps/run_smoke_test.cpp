@@ -75,7 +75,7 @@ TEST(RunSmoke, SigtermEntersTheSafeStopAndExitsCleanly) {
     std::FILE* f = std::freopen(out.c_str(), "w", stdout);
     (void)f;
     // exec: the shell becomes spb (or its emulator), so the signal below reaches it.
-    const std::string command = "exec " + spb_program() + " run --task screw --drives sim --duration 30 --late-cycles 1000 --log '" +
+    const std::string command = "exec " + spb_program() + " run --task screw --drives sim --duration 30 --rt --late-cycles 1000 --max-error 0.05,0.5 --log '" +
                                 log + "'";
     execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
     _exit(127);
@@ -152,10 +152,13 @@ TEST(RunSmoke, OperatorCommandsOnStandardInputPauseResumeAndStop) {
   const std::string dir = spb::test::scratch_dir("run_stdin");
   const std::string log = dir + "/run.csv";
   // Commands once the loop has run for a second (start-up first finds the start configuration).
+  // Lateness and tracking under a loaded host are not the subject (a 47 ms stall in a parallel
+  // ctest run once ended it as out of reach): a wide late-cycle window and tracking bound, and
+  // --rt (best effort).
   const std::string wait = "for i in $(seq 600); do [ \"$(wc -l < '" + log +
                            "' 2>/dev/null || echo 0)\" -ge 1000 ] && break; sleep 0.05; done";
   const auto r = run_command("(" + wait + "; echo pause; sleep 1; echo 'speed 0.5'; echo resume; sleep 1; echo nonsense; "
-                             "echo stop) | " + spb_program() + " run --task screw --drives sim --duration 30 --late-cycles 1000 --log '" +
+                             "echo stop) | " + spb_program() + " run --task screw --drives sim --duration 30 --rt --late-cycles 1000 --max-error 0.05,0.5 --log '" +
                              log + "'");
   EXPECT_EQ(r.exit_status, 0) << r.out << r.err;
   EXPECT_NE(r.out.find("ended: stop requested at cycle "), std::string::npos) << r.out;
