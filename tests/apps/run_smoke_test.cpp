@@ -113,9 +113,11 @@ pid_t start_run(const std::string& args, const std::string& out) {
 
 TEST(RunSmoke, AHalfSecondStallEndsInTheSafeStopWithItsReason) {
   const std::string dir = spb::test::scratch_dir("run_stall");
+  // A stall of the loaded ASan build before the deliberate one is not the subject: a wide
+  // tracking bound, so only the 0.5 s SIGSTOP can end the run (as "late cycle").
   const std::string log = dir + "/run.csv";
   const std::string out = dir + "/out.txt";
-  const pid_t child = start_run("--task screw --drives sim --duration 30 --late-cycles 100 --log '" + log + "' < /dev/null", out);
+  const pid_t child = start_run("--task screw --drives sim --duration 30 --late-cycles 100 --max-error 0.05,0.5 --log '" + log + "' < /dev/null", out);
   ASSERT_GT(child, 0);
   for (int i = 0; i < 600 && line_count(spb::test::read_file(log)) <= 1500; ++i) usleep(50 * 1000);
   ASSERT_EQ(kill(child, SIGSTOP), 0);
