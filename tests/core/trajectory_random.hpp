@@ -43,6 +43,19 @@ Eigen::Quaternion<Scalar> random_step(std::mt19937& rng, const Eigen::Quaternion
   return next.cast<Scalar>();
 }
 
+// Half of what waypoint i's neighbours leave for its blend (NOTES 7), from the n - 1 segment
+// durations d: the end waypoints' blends take room from one segment, the second and the
+// second-to-last share theirs with an end blend.
+inline double blend_room(const std::vector<double>& d, int i, int n) {
+  const auto ui = std::size_t(i);
+  if (i == 0) return d[0] / 2;
+  if (i == n - 1) return d[ui - 1] / 2;
+  double room = std::min(d[ui - 1], d[ui]) / 2;
+  if (i == 1) room = std::min(room, d[0] / 2);
+  if (i == n - 2) room = std::min(room, d[ui] / 2);
+  return room;
+}
+
 template <int C, class Scalar>
 std::vector<Waypoint<Scalar>> random_waypoints(std::mt19937& rng) {
   std::uniform_real_distribution<double> unit(0.0, 1.0);
@@ -61,16 +74,7 @@ std::vector<Waypoint<Scalar>> random_waypoints(std::mt19937& rng) {
   Eigen::Vector3d x(normal(rng), normal(rng), normal(rng));
   for (int i = 0; i < n; ++i) {
     const auto ui = std::size_t(i);
-    double room;
-    if (i == 0) {
-      room = d[0] / 2;
-    } else if (i == n - 1) {
-      room = d[ui - 1] / 2;
-    } else {
-      room = std::min(d[ui - 1], d[ui]) / 2;
-      if (i == 1) room = std::min(room, d[0] / 2);
-      if (i == n - 2) room = std::min(room, d[ui] / 2);
-    }
+    const double room = blend_room(d, i, n);
     const double share = unit(rng) < 0.1 ? 0.999 : 0.02 + 0.97 * unit(rng);
     w[ui].t = Scalar(t[ui]);
     w[ui].tb = Scalar(share * (i == 0 || i == n - 1 ? room : 2 * room) * 0.999);

@@ -47,16 +47,7 @@ std::vector<Waypoint<Scalar>> long_path(int n, unsigned seed) {
   Eigen::Vector3d x(0.4, 0.0, 0.5);
   for (int i = 0; i < n; ++i) {
     const auto ui = std::size_t(i);
-    double room;  // half of what the neighbours leave (NOTES 7), as random_waypoints
-    if (i == 0) {
-      room = d[0] / 2;
-    } else if (i == n - 1) {
-      room = d[ui - 1] / 2;
-    } else {
-      room = std::min(d[ui - 1], d[ui]) / 2;
-      if (i == 1) room = std::min(room, d[0] / 2);
-      if (i == n - 2) room = std::min(room, d[ui] / 2);
-    }
+    const double room = blend_room(d, i, n);
     const double share = unit(rng) < 0.1 ? 0.999 : 0.05 + 0.94 * unit(rng);
     w[ui].t = Scalar(t[ui]);
     w[ui].tb = Scalar(share * (i == 0 || i == n - 1 ? room : 2 * room) * 0.999);
