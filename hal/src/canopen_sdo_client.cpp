@@ -31,27 +31,6 @@ CanFrame request(std::uint8_t node, std::uint8_t command, std::uint16_t index, s
 
 }  // namespace
 
-const char* describe_sdo_abort(std::uint32_t code) noexcept {
-  switch (code) {
-    case sdo_abort::kToggleBit: return "toggle bit not alternated";
-    case sdo_abort::kTimeout: return "SDO protocol timed out";
-    case sdo_abort::kInvalidCommand: return "client/server command specifier not valid or unknown";
-    case sdo_abort::kOutOfMemory: return "out of memory";
-    case sdo_abort::kUnsupportedAccess: return "unsupported access to an object";
-    case sdo_abort::kWriteOnly: return "attempt to read a write only object";
-    case sdo_abort::kReadOnly: return "attempt to write a read only object";
-    case sdo_abort::kNoObject: return "object does not exist in the object dictionary";
-    case sdo_abort::kNotMappable: return "object cannot be mapped to the PDO";
-    case sdo_abort::kPdoTooLong: return "number and length of mapped objects exceed PDO length";
-    case sdo_abort::kLengthMismatch: return "data type does not match, length of service parameter does not match";
-    case sdo_abort::kNoSubindex: return "sub-index does not exist";
-    case sdo_abort::kValueRange: return "invalid value for parameter";
-    case sdo_abort::kGeneral: return "general error";
-    case sdo_abort::kDeviceState: return "data cannot be transferred because of the present device state";
-    default: return "unknown abort code";
-  }
-}
-
 CanFrame sdo_abort_frame(std::uint32_t cob_id, std::uint16_t index, std::uint8_t sub, std::uint32_t code) noexcept {
   CanFrame f = make_frame(cob_id, 8);
   f.data[0] = kCsAbort;
