@@ -16,6 +16,23 @@ const char* to_string(Cia402State s) noexcept {
   return "unknown";
 }
 
+const char* describe_operation_mode(std::int8_t mode) noexcept {
+  if (mode < 0) return "manufacturer specific";
+  switch (mode) {
+    case 0: return "no mode";
+    case 1: return "profile position";
+    case 2: return "velocity (vl)";
+    case 3: return "profile velocity";
+    case 4: return "profile torque";
+    case 6: return "homing";
+    case 7: return "interpolated position";
+    case 8: return "cyclic synchronous position";
+    case 9: return "cyclic synchronous velocity";
+    case 10: return "cyclic synchronous torque";
+    default: return "reserved";
+  }
+}
+
 Cia402State decode_statusword(std::uint16_t sw) noexcept {
   if ((sw & 0x4FU) == 0x00U) return Cia402State::NotReadyToSwitchOn;
   if ((sw & 0x4FU) == 0x40U) return Cia402State::SwitchOnDisabled;

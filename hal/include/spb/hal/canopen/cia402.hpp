@@ -81,6 +81,11 @@ enum class OperationMode : std::int8_t {
   InterpolatedPosition = 7,   ///< "ip": target 0x60C1 sub 1 INT32
 };
 
+/// Name of a modes-of-operation value (0x6060/0x6061) as CiA 402 lists it ("profile position",
+/// "velocity (vl)", "interpolated position"...), "manufacturer specific" below 0, else
+/// "reserved" (never null). Real-time safe.
+const char* describe_operation_mode(std::int8_t mode) noexcept;
+
 /// The operation-mode-specific controlword bits (4-6) that make a drive in Operation Enabled
 /// follow its set-points in mode `m`: 0x10 in ip, 0x70 in vl, none in pp (bit 4 there is
 /// "new set-point", a handshake this master does not use).

@@ -28,8 +28,16 @@ CanFrame emcy_frame(std::uint8_t node, std::uint16_t error_code, std::uint8_t er
 /// null. Real-time safe.
 const char* emcy_category(std::uint16_t error_code) noexcept;
 /// Meaning of a specific EMCY error code where spb knows it (for example 0x8130 "life guard
-/// or heartbeat error", 0x8611 "following error"), else its category. Never null.
+/// or heartbeat error", 0x8611 "following error"), else its category. Never null. The same
+/// codes are a CiA 402 drive's error code object 0x603F (the code of its last EMCY), so this
+/// is also the name of a 0x603F value: the common CiA 402 codes (IEC 61800-7-201 annex) are
+/// named. Real-time safe.
 const char* describe_emcy(std::uint16_t error_code) noexcept;
+
+/// Name of bit `bit` (0..7) of the error register 0x1001 (CiA 301 7.5.2.2: 0 "generic error",
+/// 1 "current", 2 "voltage", 3 "temperature", 4 "communication error", 5 "device profile
+/// specific", 6 "reserved", 7 "manufacturer specific"); "" for another bit. Real-time safe.
+const char* error_register_bit_name(int bit) noexcept;
 
 /// Master-side codes for faults the master itself detects (CiA 301 communication codes).
 namespace emcy_code {

@@ -39,6 +39,7 @@ constexpr std::uint32_t pdo_mapping_entry(std::uint16_t index, std::uint8_t sub,
 /// Object dictionary indices used by the master and the virtual arm.
 namespace object {
 inline constexpr std::uint16_t kDeviceType = 0x1000;
+inline constexpr std::uint16_t kErrorRegister = 0x1001;  ///< UNSIGNED8, bit 0 generic error
 inline constexpr std::uint16_t kDeviceName = 0x1008;
 inline constexpr std::uint16_t kIdentity = 0x1018;  ///< sub 1 vendor, 2 product, 3 revision, 4 serial
 inline constexpr std::uint16_t kConsumerHeartbeat = 0x1016;
@@ -56,6 +57,8 @@ inline constexpr std::uint16_t kSyncTimeoutFactor = 0x200E;
 /// Schunk vendor object "extended_status" (UNSIGNED8, read-only): bit 0 commutation search
 /// completed, bit 1 pseudo-absolute position verified (FZI SchunkPowerBallNode.cpp).
 inline constexpr std::uint16_t kExtendedStatus = 0x2050;
+/// CiA 402 error code (UNSIGNED16): the code of the drive's last EMCY, 0 when none.
+inline constexpr std::uint16_t kErrorCode = 0x603F;
 inline constexpr std::uint16_t kControlword = 0x6040;
 inline constexpr std::uint16_t kStatusword = 0x6041;
 inline constexpr std::uint16_t kVlTargetVelocity = 0x6042;
