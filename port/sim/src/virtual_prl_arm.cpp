@@ -113,6 +113,7 @@ void VirtualPrlNode::power_on(Nanoseconds now) noexcept {
   limit_min_ = -default_limit_;
   limit_max_ = default_limit_;
   error_register_ = 0;
+  error_code_ = 0;
   nmt_start_since_fault_ = true;
   // Manufacturer and profile area: set at power-on (and reset node), kept by NMT reset
   // communication (CiA 301 restores only 0x1000-0x1FFF). DCF defaults, or what ipa's LWA4D
@@ -143,6 +144,7 @@ void VirtualPrlNode::enter_fault(std::uint16_t emcy_code) noexcept {
   state_ = Cia402State::Fault;
   velocity_ = 0.0;
   error_register_ = 0x01;
+  error_code_ = emcy_code;
   nmt_start_since_fault_ = false;
   if (emcy_code != 0) send(co::emcy_frame(id_, emcy_code, error_register_));
 }
@@ -279,6 +281,7 @@ void VirtualPrlNode::on_sync(Nanoseconds now) noexcept {
   if (before == Cia402State::Fault && state_ != Cia402State::Fault) {
     if (nmt_start_since_fault_) {
       error_register_ = 0;
+      error_code_ = 0;
       send(co::emcy_frame(id_, 0, 0));
     } else {
       state_ = Cia402State::Fault;
@@ -392,7 +395,8 @@ std::uint32_t VirtualPrlNode::read_object(std::uint16_t index, std::uint8_t sub,
       if (sub == 1) return u(static_cast<std::uint32_t>(vl_numerator_), 4);
       if (sub == 2) return u(static_cast<std::uint32_t>(vl_denominator_), 4);
       return co::sdo_abort::kNoSubindex;
-    case 0x1001: return sub0 ? u(error_register_, 1) : co::sdo_abort::kNoSubindex;
+    case o::kErrorRegister: return sub0 ? u(error_register_, 1) : co::sdo_abort::kNoSubindex;
+    case o::kErrorCode: return sub0 ? u(error_code_, 2) : co::sdo_abort::kNoSubindex;
     case o::kConsumerHeartbeat:
       if (sub0) return u(3, 1);
       if (sub <= 3) return u(consumer_[sub - 1U], 4);

@@ -55,7 +55,7 @@ class VirtualPrlNode {
   void set_silent(bool silent) noexcept { silent_ = silent; }
   /// Fault injection: reset the node (as NMT reset node), which sends a boot-up message.
   void reset(hal::Nanoseconds now) noexcept { power_on(now); }
-  /// Fault injection: an EMCY with `code` and the drive enters Fault.
+  /// Fault injection: an EMCY with `code` and the drive enters Fault (0x603F shows `code`).
   void inject_emcy(std::uint16_t code) noexcept;
   /// Fault injection: the drive enters Fault without an EMCY (statusword bit 3 only).
   void inject_fault_bit() noexcept;
@@ -149,6 +149,7 @@ class VirtualPrlNode {
   std::int32_t default_limit_ = 180000;
   std::int32_t max_velocity_ = 100000;
   std::uint8_t error_register_ = 0;
+  std::uint16_t error_code_ = 0;  // 0x603F: the last EMCY's code while in Fault
   std::uint16_t heartbeat_ms_ = 0;
   std::array<std::uint32_t, 3> consumer_{};
   std::uint8_t sync_timeout_factor_ = 0;
