@@ -20,6 +20,7 @@ constexpr Command kCommands[] = {
     {"virtual-arm", spb::app::virtual_arm_main, "PRL+-like CiA 402 drives on a CAN interface, with fault injection"},
     {"run", spb::app::run_main, "real-time 1 kHz loop: trajectory, controller, drives, safe stop"},
     {"move", spb::app::move_main, "synchronised jerk-limited joint move of the simulated LWA4D"},
+    {"canopen", spb::app::canopen_main, "CANopen commissioning: scan, NMT, SDO read/write, dump, CiA 402 state, EMCY"},
 };
 
 void usage() {

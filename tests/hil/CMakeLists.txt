@@ -10,7 +10,7 @@
 # QEMU without KVM). Outside a Release build they are therefore built, with the `spb` they
 # start, in the Release sub-build of tests/CMakeLists.txt (fixture spb_release) and run from
 # there.
-set(timed canopen_master_test run_canopen_test)
+set(timed canopen_master_test run_canopen_test canopen_cli_test)
 file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(source ${tests})
   get_filename_component(stem ${source} NAME_WE)
