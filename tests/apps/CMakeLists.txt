@@ -10,3 +10,7 @@ endforeach()
 spb_add_test(NAME apps_cli_helpers_test SOURCES cli_helpers_tests.cpp ${PROJECT_SOURCE_DIR}/apps/spb/printable.cpp
   ${PROJECT_SOURCE_DIR}/apps/spb/strict_number.cpp LIBS spb_core LABELS apps)
 target_include_directories(apps_cli_helpers_test PRIVATE ${PROJECT_SOURCE_DIR}/apps)
+spb_add_test(NAME apps_canopen_values_test SOURCES canopen_values_tests.cpp
+  ${PROJECT_SOURCE_DIR}/apps/spb/canopen_values.cpp ${PROJECT_SOURCE_DIR}/apps/spb/printable.cpp
+  ${PROJECT_SOURCE_DIR}/apps/spb/strict_number.cpp LIBS spb_hal LABELS apps)
+target_include_directories(apps_canopen_values_test PRIVATE ${PROJECT_SOURCE_DIR}/apps)
