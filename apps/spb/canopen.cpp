@@ -223,16 +223,6 @@ std::uint32_t le_value(const std::vector<std::uint8_t>& d) {
   return v;
 }
 
-const char* nmt_state_name(co::NmtState s) {
-  switch (s) {
-    case co::NmtState::BootUp: return "boot-up";
-    case co::NmtState::Stopped: return "stopped";
-    case co::NmtState::Operational: return "operational";
-    case co::NmtState::PreOperational: return "pre-operational";
-  }
-  return "unknown";
-}
-
 // ---- scan ----
 
 int scan(Session& s) {
@@ -300,7 +290,7 @@ int scan(Session& s) {
     } else {
       line += " 0x1000:00: SDO abort " + hex32(c.abort_code()) + " (" + co::describe_sdo_abort(c.abort_code()) + ")";
     }
-    if (seen[id].heartbeat) line += std::string(", heartbeat ") + nmt_state_name(seen[id].state);
+    if (seen[id].heartbeat) line += std::string(", heartbeat ") + co::to_string(seen[id].state);
     std::printf("%s\n", line.c_str());
   }
   if (found == 0) {
@@ -368,11 +358,11 @@ int nmt(Session& s, std::string_view command, std::string_view target, double se
     if (state[static_cast<std::size_t>(id)] < 0) continue;
     ++heard;
     const auto st = static_cast<co::NmtState>(state[static_cast<std::size_t>(id)]);
-    std::printf("node %d: heartbeat %s\n", id, nmt_state_name(st));
+    std::printf("node %d: heartbeat %s\n", id, co::to_string(st));
     if (!confirmed[static_cast<std::size_t>(id)]) {
       ++wrong;
       std::fprintf(stderr, "spb canopen: node %d: heartbeat shows %s after NMT %s (expected %s)\n", id,
-                   nmt_state_name(st), name->name, nmt_state_name(name->expect));
+                   co::to_string(st), name->name, co::to_string(name->expect));
     }
   }
   if (heard == 0) {

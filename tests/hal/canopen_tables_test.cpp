@@ -11,6 +11,7 @@
 
 #include "spb/hal/canopen/cia402.hpp"
 #include "spb/hal/canopen/emcy.hpp"
+#include "spb/hal/canopen/nmt.hpp"
 #include "spb/hal/canopen/prl_objects.hpp"
 #include "spb/hal/canopen/protocol.hpp"
 #include "spb/hal/canopen/sdo_abort.hpp"
@@ -55,6 +56,13 @@ TEST(ErrorRegister, BitsAreNamedAsCia301Lists) {
   EXPECT_STREQ(co::error_register_bit_name(7), "manufacturer specific");
   EXPECT_STREQ(co::error_register_bit_name(8), "");
   EXPECT_STREQ(co::error_register_bit_name(-1), "");
+}
+
+TEST(NmtState, NamesOfTheHeartbeatStates) {
+  EXPECT_STREQ(co::to_string(co::NmtState::BootUp), "boot-up");
+  EXPECT_STREQ(co::to_string(co::NmtState::PreOperational), "pre-operational");
+  EXPECT_STREQ(co::to_string(co::NmtState::Stopped), "stopped");
+  EXPECT_STREQ(co::to_string(co::NmtState::Operational), "operational");
 }
 
 TEST(OperationMode, NamesOfCia402Modes) {

@@ -26,6 +26,17 @@ enum class NmtState : std::uint8_t {
   PreOperational = 0x7F,
 };
 
+/// Lower-case name of an NMT state ("boot-up", "stopped", "operational", "pre-operational").
+constexpr const char* to_string(NmtState s) noexcept {
+  switch (s) {
+    case NmtState::BootUp: return "boot-up";
+    case NmtState::Stopped: return "stopped";
+    case NmtState::Operational: return "operational";
+    case NmtState::PreOperational: return "pre-operational";
+  }
+  return "unknown";
+}
+
 /// NMT frame addressed to `node` (0 = all nodes). Real-time safe.
 constexpr CanFrame nmt_frame(NmtCommand command, std::uint8_t node) noexcept {
   CanFrame f = make_frame(kNmtCobId, 2);
