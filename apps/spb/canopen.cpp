@@ -412,7 +412,7 @@ int write(Session& s, std::uint8_t node, std::uint16_t index, std::uint8_t sub, 
 
 int dump(Session& s, std::uint8_t node) {
   const SdoOutcome first = sdo_upload(s, node, co::object::kDeviceType, 0);
-  if (first.status.error() == Error::Timeout || first.status.error() == Error::IoError) {
+  if (!first.status.ok() && first.status.error() != Error::Aborted) {  // no node there, or the bus failed
     return runtime_error(where(node, co::object::kDeviceType, 0) + ": " + sdo_failure(first, s.timeout_ms()));
   }
   const auto objects = co::prl_objects();
