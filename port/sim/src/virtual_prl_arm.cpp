@@ -113,6 +113,7 @@ void VirtualPrlNode::power_on(Nanoseconds now) noexcept {
   limit_min_ = -default_limit_;
   limit_max_ = default_limit_;
   error_register_ = 0;
+  error_code_ = 0;
   nmt_start_since_fault_ = true;
   // Manufacturer and profile area: set at power-on (and reset node), kept by NMT reset
   // communication (CiA 301 restores only 0x1000-0x1FFF). DCF defaults, or what ipa's LWA4D
@@ -143,6 +144,7 @@ void VirtualPrlNode::enter_fault(std::uint16_t emcy_code) noexcept {
   state_ = Cia402State::Fault;
   velocity_ = 0.0;
   error_register_ = 0x01;
+  error_code_ = emcy_code != 0 ? emcy_code : co::emcy_code::kGeneric;
   nmt_start_since_fault_ = false;
   if (emcy_code != 0) send(co::emcy_frame(id_, emcy_code, error_register_));
 }
@@ -279,6 +281,7 @@ void VirtualPrlNode::on_sync(Nanoseconds now) noexcept {
   if (before == Cia402State::Fault && state_ != Cia402State::Fault) {
     if (nmt_start_since_fault_) {
       error_register_ = 0;
+      error_code_ = 0;
       send(co::emcy_frame(id_, 0, 0));
     } else {
       state_ = Cia402State::Fault;
@@ -401,6 +404,7 @@ std::uint32_t VirtualPrlNode::read_object(std::uint16_t index, std::uint8_t sub,
     case o::kSyncTimeoutFactor: return sub0 ? u(sync_timeout_factor_, 1) : co::sdo_abort::kNoSubindex;
     case o::kControlword: return sub0 ? u(controlword_, 2) : co::sdo_abort::kNoSubindex;
     case o::kStatusword: return sub0 ? u(statusword(), 2) : co::sdo_abort::kNoSubindex;
+    case o::kErrorCode: return sub0 ? u(error_code_, 2) : co::sdo_abort::kNoSubindex;
     case o::kVlTargetVelocity: return sub0 ? u(static_cast<std::uint16_t>(vl_target_), 2) : co::sdo_abort::kNoSubindex;
     case o::kModesOfOperation: return sub0 ? u(static_cast<std::uint8_t>(mode_requested_), 1) : co::sdo_abort::kNoSubindex;
     case o::kModesOfOperationDisplay: return sub0 ? u(static_cast<std::uint8_t>(mode_), 1) : co::sdo_abort::kNoSubindex;

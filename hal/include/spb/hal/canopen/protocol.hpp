@@ -56,6 +56,9 @@ inline constexpr std::uint16_t kSyncTimeoutFactor = 0x200E;
 /// Schunk vendor object "extended_status" (UNSIGNED8, read-only): bit 0 commutation search
 /// completed, bit 1 pseudo-absolute position verified (FZI SchunkPowerBallNode.cpp).
 inline constexpr std::uint16_t kExtendedStatus = 0x2050;
+/// CiA 402 error code (UNSIGNED16, read-only): the code of the drive's last error, the low 16
+/// bits of 0x1003:1 (the EMCY code); 0 when no error is pending.
+inline constexpr std::uint16_t kErrorCode = 0x603F;
 inline constexpr std::uint16_t kControlword = 0x6040;
 inline constexpr std::uint16_t kStatusword = 0x6041;
 inline constexpr std::uint16_t kVlTargetVelocity = 0x6042;

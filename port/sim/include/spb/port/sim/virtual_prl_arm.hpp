@@ -149,6 +149,7 @@ class VirtualPrlNode {
   std::int32_t default_limit_ = 180000;
   std::int32_t max_velocity_ = 100000;
   std::uint8_t error_register_ = 0;
+  std::uint16_t error_code_ = 0;  ///< 0x603F: the last fault's EMCY code, 0 after fault reset
   std::uint16_t heartbeat_ms_ = 0;
   std::array<std::uint32_t, 3> consumer_{};
   std::uint8_t sync_timeout_factor_ = 0;
