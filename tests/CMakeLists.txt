@@ -38,7 +38,7 @@ endfunction()
 # peers are the slowest sources to compile with sanitizers, and their timing means nothing).
 if(NOT CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT CMAKE_CROSSCOMPILING)
   set(SPB_RELEASE_DIR ${PROJECT_BINARY_DIR}/release)
-  set(release_targets spb hil_canopen_master_test hil_run_canopen_test)
+  set(release_targets spb hil_canopen_master_test hil_run_canopen_test hil_canopen_peer_test)
   find_package(benchmark QUIET)
   set(release_bench OFF)
   if(benchmark_FOUND AND NOT SPB_BUILD_BENCH)

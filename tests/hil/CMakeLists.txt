@@ -10,12 +10,21 @@
 # QEMU without KVM). Outside a Release build they are therefore built, with the `spb` they
 # start, in the Release sub-build of tests/CMakeLists.txt (fixture spb_release) and run from
 # there.
-set(timed canopen_master_test run_canopen_test)
+#
+# canopen_peer_test checks spb against an independent CiA 301 stack (npm canopen, tests/hil/peer):
+# hil_can_pipe is that peer's CAN channel, and tests/hil/peer/with-peer installs the pinned npm
+# packages into the build tree (peer-cache) on the host before the VM boots (77 = skip when it
+# cannot). It starts `spb virtual-arm` too, so it is timed.
+set(timed canopen_master_test run_canopen_test canopen_peer_test)
+add_executable(hil_can_pipe peer/can_pipe.cpp)
+spb_warnings(hil_can_pipe)
 file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(source ${tests})
   get_filename_component(stem ${source} NAME_WE)
   set(name hil_${stem})
+  set(build_dir ${PROJECT_BINARY_DIR})
   if(stem IN_LIST timed AND NOT CMAKE_BUILD_TYPE STREQUAL "Release")
+    set(build_dir ${SPB_RELEASE_DIR})
     set(binary ${SPB_RELEASE_DIR}/tests/hil/${name})
   else()
     add_executable(${name} ${source})
@@ -24,9 +33,18 @@ foreach(source ${tests})
       SPB_BINARY_DIR="${PROJECT_BINARY_DIR}")
     spb_warnings(${name})
     set(binary $<TARGET_FILE:${name}>)
+    if(stem STREQUAL canopen_peer_test)
+      add_dependencies(${name} hil_can_pipe)
+      target_compile_definitions(${name} PRIVATE SPB_CAN_PIPE="$<TARGET_FILE:hil_can_pipe>"
+        SPB_PEER_MODULES="${PROJECT_BINARY_DIR}/tests/hil/peer-cache/node_modules")
+    endif()
+  endif()
+  set(launcher)
+  if(stem STREQUAL canopen_peer_test)
+    set(launcher ${PROJECT_SOURCE_DIR}/tests/hil/peer/with-peer ${build_dir}/tests/hil/peer-cache --)
   endif()
   add_test(NAME ${name}
-    COMMAND ${PROJECT_SOURCE_DIR}/scripts/vm/hil-run --vcans 2 --can-controllers 2 --smp 2 --timeout 900
+    COMMAND ${launcher} ${PROJECT_SOURCE_DIR}/scripts/vm/hil-run --vcans 2 --can-controllers 2 --smp 2 --timeout 900
       -- ${binary})
   set_tests_properties(${name} PROPERTIES LABELS hil TIMEOUT 1000 SKIP_RETURN_CODE 77
     RESOURCE_LOCK spb_vm RUN_SERIAL TRUE)
