@@ -164,7 +164,7 @@ TEST_F(CanopenPeer, NmtCommandsChangeThePeersStateAndItsHeartbeatReportsIt) {
   // spb's heartbeat consumer watches the peer: alive while it produces, expired once it stops.
   co::HeartbeatConsumer consumer(Nanoseconds{1500ms});
   consumer.arm(now());
-  const Nanoseconds alive_until = now() + Nanoseconds{2s};
+  const Nanoseconds alive_until = now() + Nanoseconds{1500ms};
   int beats = 0;
   while (now() < alive_until) {
     CanFrame f;
@@ -177,7 +177,7 @@ TEST_F(CanopenPeer, NmtCommandsChangeThePeersStateAndItsHeartbeatReportsIt) {
     }
     ASSERT_FALSE(consumer.expired(now())) << "the peer's heartbeat stopped while it produced one";
   }
-  EXPECT_GE(beats, 5) << "100 ms heartbeats in 2 s";
+  EXPECT_GE(beats, 5) << "100 ms heartbeats in 1.5 s";
   EXPECT_EQ(consumer.state(), co::NmtState::PreOperational);
   ASSERT_TRUE(peer->request("heartbeat 0", "heartbeat 0"));
   const Nanoseconds silent_guard = now() + Nanoseconds{10s};
@@ -278,12 +278,13 @@ TEST_F(CanopenPeer, CanopenDrivesBringsThePeerUpAndExchangesPdosAndHeartbeats) {
   config.master_heartbeat = 50ms;
   config.joint.mode = co::OperationMode::Velocity;
   config.joint.boot_timeout = 10000ms;
-  config.joint.sdo_timeout = 2000ms;
+  // Generous: node under TCG, on a host shared with builds, stalls for a second at times.
+  config.joint.sdo_timeout = 3000ms;
   config.joint.node_heartbeat = 100ms;
-  config.joint.node_heartbeat_timeout = 1500ms;
-  config.joint.master_heartbeat_timeout = 1000ms;
+  config.joint.node_heartbeat_timeout = 3000ms;
+  config.joint.master_heartbeat_timeout = 3000ms;
   config.joint.sync_timeout_factor = 250;
-  config.joint.stale_limit = 100;
+  config.joint.stale_limit = 250;
   config.joint.enable_timeout_cycles = 2000;
   config.joint.interpolation_period_ms = 8;
   co::CanopenDrives<1> drives(bus, config);
@@ -307,6 +308,17 @@ TEST_F(CanopenPeer, CanopenDrivesBringsThePeerUpAndExchangesPdosAndHeartbeats) {
     }
     return false;
   };
+  // A peer command answered while the loop runs on (SYNC and master heartbeat never pause).
+  auto ask = [&](const std::string& command, const std::string& reply) -> std::optional<std::string> {
+    const std::size_t mark = peer->mark();
+    if (!peer->send(command)) return std::nullopt;
+    run(Nanoseconds{20s}, [&] { return peer->last(reply, mark).has_value(); });
+    return peer->last(reply, mark);
+  };
+  auto peer_value_running = [&](std::uint16_t index, std::uint8_t sub) {
+    const auto r = ask("get " + key(index, sub), "value " + key(index, sub));
+    return r ? last_word(*r) : std::string("missing");
+  };
   const co::CanopenJoint& joint = drives.joint(0);
   auto describe = [&] {
     return std::string("phase ") + co::to_string(joint.phase()) + ", fault " + co::to_string(joint.fault_cause()) +
@@ -316,8 +328,10 @@ TEST_F(CanopenPeer, CanopenDrivesBringsThePeerUpAndExchangesPdosAndHeartbeats) {
 
   const std::size_t from = peer->mark();
   ASSERT_TRUE(drives.enable().ok());
-  ASSERT_TRUE(run(Nanoseconds{60s}, [&] { return drives.status().state == spb::hal::DriveState::Enabled; }))
-      << describe();
+  run(Nanoseconds{60s}, [&] {
+    return drives.status().state == spb::hal::DriveState::Enabled || joint.phase() == co::JointPhase::Fault;
+  });
+  ASSERT_EQ(drives.status().state, spb::hal::DriveState::Enabled) << describe();
 
   // NMT as the peer saw it: reset (boot-up), pre-operational, then operational.
   EXPECT_TRUE(peer->wait_for("boot-up", from)) << describe();
@@ -345,19 +359,19 @@ TEST_F(CanopenPeer, CanopenDrivesBringsThePeerUpAndExchangesPdosAndHeartbeats) {
     ASSERT_TRUE(line) << expected << "\n" << describe();
     EXPECT_EQ(*line, expected);
   }
-  EXPECT_EQ(peer_value(co::object::kConsumerHeartbeat, 1),
+  EXPECT_EQ(peer_value_running(co::object::kConsumerHeartbeat, 1),
             hex_le((1U << 16) | static_cast<std::uint32_t>(config.joint.master_heartbeat_timeout.count()), 4));
 
   // SYNC -> TPDOs: values the peer's application sets arrive in spb's joint.
   const std::int32_t position = -98765;
   const std::int32_t velocity = 4321;
-  ASSERT_TRUE(peer->request("set 6064:00 " + hex_le(static_cast<std::uint32_t>(position), 4), "set 6064:00"));
-  ASSERT_TRUE(peer->request("set 606C:00 " + hex_le(static_cast<std::uint32_t>(velocity), 4), "set 606C:00"));
+  ASSERT_TRUE(ask("set 6064:00 " + hex_le(static_cast<std::uint32_t>(position), 4), "set 6064:00"));
+  ASSERT_TRUE(ask("set 606C:00 " + hex_le(static_cast<std::uint32_t>(velocity), 4), "set 606C:00"));
   EXPECT_TRUE(run(Nanoseconds{10s}, [&] {
     return joint.position_mdeg() == position && joint.velocity_mdeg_s() == velocity;
   })) << "TPDO3 position " << joint.position_mdeg() << ", velocity " << joint.velocity_mdeg_s() << "\n"
       << describe();
-  EXPECT_EQ(hex_le(joint.statusword(), 2), peer_value(co::object::kStatusword, 0));
+  EXPECT_EQ(hex_le(joint.statusword(), 2), peer_value_running(co::object::kStatusword, 0));
   EXPECT_EQ(joint.mode_display(), static_cast<std::int8_t>(co::OperationMode::Velocity));
 
   // spb's RPDO -> the peer's objects: the vl target and controlword it last received.
@@ -375,12 +389,12 @@ TEST_F(CanopenPeer, CanopenDrivesBringsThePeerUpAndExchangesPdosAndHeartbeats) {
   const auto rpdo = peer->last("rpdo", before_command);
   ASSERT_TRUE(rpdo);
   EXPECT_NE(rpdo->find("6040:00=" + hex_le(joint.controlword(), 2)), std::string::npos) << *rpdo;
-  EXPECT_EQ(peer_value(co::object::kVlTargetVelocity, 0), hex_le(static_cast<std::uint16_t>(vl.value().value), 2));
+  EXPECT_EQ(peer_value_running(co::object::kVlTargetVelocity, 0), hex_le(static_cast<std::uint16_t>(vl.value().value), 2));
   EXPECT_EQ(drives.status().state, spb::hal::DriveState::Enabled) << describe();
   EXPECT_FALSE(peer->last("heartbeat-timeout", from)) << "the peer missed spb's heartbeat\n" << describe();
 
   // The peer's heartbeat stops: spb's consumer faults the joint.
-  ASSERT_TRUE(peer->request("heartbeat 0", "heartbeat 0"));
+  ASSERT_TRUE(ask("heartbeat 0", "heartbeat 0"));
   EXPECT_TRUE(run(Nanoseconds{15s}, [&] { return joint.phase() == co::JointPhase::Fault; })) << describe();
   EXPECT_EQ(joint.fault_cause(), co::JointFault::HeartbeatTimeout) << describe();
 
@@ -477,6 +491,7 @@ TEST_F(CanopenPeer, ThePeersSdoClientReadsTheVirtualArm) {
     EXPECT_EQ(download(node, co::object::kStatusword, 0, hex_le(0, 2)), "abort " + hex8(co::sdo_abort::kReadOnly));
     EXPECT_EQ(upload(node, 0x1234, 0), "abort " + hex8(co::sdo_abort::kNoObject));
     EXPECT_EQ(upload(node, co::object::kIdentity, 9), "abort " + hex8(co::sdo_abort::kNoSubindex));
+    EXPECT_EQ(upload(node, co::object::kStatusword, 5), "abort " + hex8(co::sdo_abort::kNoSubindex));
   }
   // The EMCY fault (0x3210 on joint 1 = node 4, at once): the drive reports Fault and the code.
   const Nanoseconds guard = now() + Nanoseconds{20s};

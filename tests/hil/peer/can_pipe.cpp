@@ -2,7 +2,8 @@
 // lines, the CAN channel of the independent peer (peer.js), so that no native socketcan npm
 // addon is needed. One frame a line in cansend's notation, 11-bit id and hex data:
 // "183#0A1B" (id 0x183, two bytes), "080#" (no data). Frames read from the interface go to
-// stdout, lines read from stdin are sent; the program ends when stdin closes. A line that is
+// stdout, lines read from stdin are sent; the program ends when stdin closes. The first line
+// on stdout, "open IFACE", says the socket is bound (frames sent before it are lost). A line that is
 // not a frame, or a frame the interface refuses, is reported on stderr and skipped.
 // Usage: can_pipe IFACE
 
@@ -82,6 +83,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "can_pipe: cannot open %s: %s\n", argv[1], std::strerror(errno));
     return 1;
   }
+  std::printf("open %s\n", argv[1]);
+  std::fflush(stdout);
   std::string pending;
   for (;;) {
     pollfd p[2] = {{s, POLLIN, 0}, {STDIN_FILENO, POLLIN, 0}};

@@ -58,7 +58,18 @@ pipe.on('exit', (code) => {
   process.stderr.write(`peer.js: can_pipe exited (${code})\n`);
   process.exit(1);
 });
+// can_pipe's first line says its socket is bound: only then does the device start (and send
+// its boot-up message), so that no frame of the test's is sent before the peer can hear it.
+let channelOpen = false;
 readline.createInterface({ input: pipe.stdout }).on('line', (line) => {
+  if (!channelOpen) {
+    channelOpen = line.startsWith('open ');
+    if (channelOpen) {
+      device.start();
+      say('ready');
+    }
+    return;
+  }
   const [id, data] = line.split('#');
   device.receive({ id: parseInt(id, 16), data: Buffer.from(data, 'hex'), len: data.length / 2 });
 });
@@ -183,5 +194,3 @@ readline.createInterface({ input: process.stdin }).on('line', (line) => {
   Promise.resolve(commands[name](args)).catch((e) => say(`error ${e.message}`));
 }).on('close', () => { device.stop(); pipe.stdin.end(); process.exit(0); });
 
-device.start();
-say('ready');
