@@ -82,6 +82,8 @@ Nanoseconds now() {
 }
 
 std::unique_ptr<spb::test::PeerProcess> start_peer(int node, const std::string& eds) {
+  EXPECT_EQ(access((std::string(SPB_PEER_MODULES) + "/canopen/package.json").c_str(), R_OK), 0)
+      << SPB_PEER_MODULES << " has no canopen: run the test through tests/hil/peer/with-peer (ctest does)";
   auto peer = std::make_unique<spb::test::PeerProcess>(kPeerDir + "/peer.js", SPB_PEER_MODULES, SPB_CAN_PIPE,
                                                        kIface, node, eds);
   return peer;
