@@ -3,7 +3,7 @@
 // shared by spb's master and spb's virtual arm cannot pass unnoticed (issue 19 item 1):
 //  - the peer as a PRL+ joint (object dictionary from tests/hil/peer/prl_joint.eds) under
 //    spb's NMT commands, SdoClient (expedited and segmented, both ways, aborts), heartbeat
-//    consumer, and the whole CanopenDrives bring-up: PDO mappings as the peer's stack parsed
+//    consumer and EMCY decoding, and the whole CanopenDrives bring-up: PDO mappings as the peer's stack parsed
 //    them, SYNC-driven TPDOs, RPDOs changing the peer's objects, and both heartbeat directions;
 //  - the peer's SDO client reading `spb virtual-arm`'s object dictionary.
 // The peer's node startup and replies are slow in the VM (TCG): waits are stall guards.
@@ -20,6 +20,7 @@
 #include "hil_support.hpp"
 #include "peer_process.hpp"
 #include "spb/hal/canopen/canopen_drives.hpp"
+#include "spb/hal/canopen/emcy.hpp"
 #include "spb/hal/canopen/heartbeat.hpp"
 #include "spb/hal/canopen/nmt.hpp"
 #include "spb/hal/canopen/sdo_client.hpp"
@@ -191,6 +192,21 @@ TEST_F(CanopenPeer, NmtCommandsChangeThePeersStateAndItsHeartbeatReportsIt) {
     }
   }
   EXPECT_TRUE(consumer.expired(now())) << "spb's consumer did not notice the peer's silence";
+
+  // An EMCY from the peer's stack, decoded by spb: code, error register (0x1001), vendor bytes.
+  const std::string error_register = peer_value(0x1001, 0);
+  ASSERT_TRUE(peer->request("emcy 3210 0102030405", "emcy 3210"));
+  std::optional<co::EmcyMessage> emcy;
+  const Nanoseconds emcy_guard = now() + Nanoseconds{10s};
+  while (!emcy && now() < emcy_guard) {
+    CanFrame f;
+    if (spb::test::receive_within(bus, f, nullptr, 100ms)) emcy = co::parse_emcy(f);
+  }
+  ASSERT_TRUE(emcy) << "no EMCY from the peer\n" << peer->transcript();
+  EXPECT_EQ(emcy->node, kPeerNode);
+  EXPECT_EQ(emcy->error_code, 0x3210);
+  EXPECT_EQ(hex_bytes(&emcy->error_register, 1), error_register);
+  EXPECT_EQ(hex_bytes(emcy->vendor, 5), "0102030405");
 
   // Reset communication: the peer (re)initialises and announces it with a boot-up message.
   const std::size_t from = peer->mark();

@@ -19,6 +19,7 @@
 //   upload NODE IIII:SS        -> upload NODE IIII:SS ok HEX | abort CODE | error TEXT
 //   download NODE IIII:SS HEX  -> download NODE IIII:SS ok | abort CODE | error TEXT
 //   heartbeat MS               -> heartbeat MS (the producer time 0x1017, as a local write)
+//   emcy CODE HEX              -> emcy CODE (an EMCY with CODE and the manufacturer bytes HEX)
 // It ends when stdin closes.
 
 const fs = require('fs');
@@ -165,6 +166,10 @@ const commands = {
     if (e === undefined) { say(`missing ${key(index, sub)}`); return; }
     e.raw = Buffer.from(value, 'hex');
     say(`set ${key(index, sub)}`);
+  },
+  emcy([code, info]) {
+    device.emcy.write(parseInt(code, 16), Buffer.from(info || '', 'hex'));
+    say(`emcy ${code}`);
   },
   heartbeat([ms]) {
     device.eds.getEntry(0x1017).value = Number(ms);
