@@ -323,6 +323,39 @@ TEST(VirtualPrlArmFaults, Emcy) {
   EXPECT_EQ(rig.arm->node(1).refused_fault_resets(), 0);
 }
 
+// An SDO upload from node `node` through a master endpoint of its own, the drives not stepped.
+std::uint32_t sdo_read(Rig& rig, std::uint8_t node, std::uint16_t index, std::uint8_t sub = 0) {
+  co::SdoClient sdo;
+  auto& master = rig.net->endpoint(2);
+  spb::hal::CanFrame old;
+  while (master.receive(old).value()) {
+  }  // what the bus carried before this read (the drives' own SDO exchanges)
+  EXPECT_TRUE(sdo.bind(master, node, 50ms).ok());
+  EXPECT_TRUE(sdo.upload(index, sub, rig.now).ok());
+  for (int i = 0; i < 20 && sdo.state() == co::SdoClient::State::Busy; ++i) {
+    rig.now += 1ms;
+    rig.arm->update(rig.now);
+    spb::hal::CanFrame f;
+    while (master.receive(f).value()) (void)sdo.handle(f, rig.now);
+  }
+  EXPECT_EQ(sdo.state(), co::SdoClient::State::Done) << std::hex << sdo.abort_code();
+  return sdo.value();
+}
+
+TEST(VirtualPrlArmFaults, ErrorCodeHoldsTheLastFaultUntilItIsReset) {
+  Rig rig;
+  EXPECT_EQ(sdo_read(rig, 4, co::object::kErrorCode), 0U);
+  moving(rig);
+  rig.arm->node(1).inject_emcy(0x2310);
+  expect_safe_within_budget(rig, 1, JointFault::Emcy);
+  EXPECT_EQ(sdo_read(rig, 4, co::object::kErrorCode), 0x2310U);
+  expect_recovery(rig);
+  EXPECT_EQ(sdo_read(rig, 4, co::object::kErrorCode), 0U);
+  rig.arm->node(2).inject_fault_bit();
+  expect_safe_within_budget(rig, 2, JointFault::FaultBit);
+  EXPECT_EQ(sdo_read(rig, 5, co::object::kErrorCode), co::emcy_code::kGeneric);
+}
+
 TEST(VirtualPrlArmFaults, FaultBitWithoutEmcy) {
   Rig rig;
   moving(rig);
