@@ -495,7 +495,7 @@ TEST_F(CanopenPeer, ThePeersSdoClientReadsTheVirtualArm) {
     // Statusword: a drive powers up into Switch On Disabled, or Fault with its error code.
     const std::string sw = value_of(upload(node, co::object::kStatusword, 0));
     ASSERT_EQ(sw.size(), 4U) << sw;
-    const std::string error = value_of(upload(node, 0x603F, 0));
+    const std::string error = value_of(upload(node, co::object::kErrorCode, 0));
     EXPECT_EQ(error.size(), 4U) << "0x603F: " << error;
     if (node == 3) {
       EXPECT_EQ(co::decode_statusword(static_cast<std::uint16_t>(le_value(sw))), co::Cia402State::SwitchOnDisabled)
@@ -522,7 +522,7 @@ TEST_F(CanopenPeer, ThePeersSdoClientReadsTheVirtualArm) {
   }
   ASSERT_EQ(sw.size(), 4U);
   EXPECT_EQ(co::decode_statusword(static_cast<std::uint16_t>(le_value(sw))), co::Cia402State::Fault) << sw;
-  EXPECT_EQ(value_of(upload(4, 0x603F, 0)), hex_le(0x3210, 2));
+  EXPECT_EQ(value_of(upload(4, co::object::kErrorCode, 0)), hex_le(0x3210, 2));
   peer.reset();
   spb::test::stop_process(arm);
 }
