@@ -144,7 +144,7 @@ void VirtualPrlNode::enter_fault(std::uint16_t emcy_code) noexcept {
   state_ = Cia402State::Fault;
   velocity_ = 0.0;
   error_register_ = 0x01;
-  error_code_ = emcy_code;
+  error_code_ = emcy_code != 0 ? emcy_code : co::emcy_code::kGeneric;
   nmt_start_since_fault_ = false;
   if (emcy_code != 0) send(co::emcy_frame(id_, emcy_code, error_register_));
 }
