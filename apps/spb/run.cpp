@@ -56,7 +56,7 @@ using Drives = hal::JointDrives<kLwa4dDofs, double>;
 using MoveCycle = JointMoveCycle<kLwa4dDofs, double>;
 
 constexpr const char* kRunHelp = R"(usage: spb run (WAYPOINTS.csv | --task NAME) --drives sim [OPTIONS]
-       spb run (WAYPOINTS.csv | --task NAME) --drives canopen --iface IFACE [--mode ip|vl]
+       spb run (WAYPOINTS.csv | --task NAME) --drives canopen --iface IFACE [--mode ip|vl|csp]
                [--first-node ID] [--exchange-ms N] [--stale-exchanges N] [OPTIONS]
        spb run (WAYPOINTS.csv | --task NAME) --print-start
 OPTIONS: [--duration S] [--speed F] [--late-cycles N] [--rt] [--require-rt] [--cpu N]
@@ -71,7 +71,10 @@ one cycle per millisecond on CLOCK_MONOTONIC, against the joint drives named by 
             ID..ID+6 (default 3..9). --mode ip (default): interpolated position, the velocity
             command integrated into 0x60C1 position targets; --mode vl: velocity targets
             0x6042 in milli-degrees/s, which cannot exceed 32.767 degrees/s, so the controller's
-            joint velocity limits are capped there. The SYNC and PDO exchange runs every
+            joint velocity limits are capped there; --mode csp: cyclic synchronous position,
+            the command integrated into 0x607A targets, for drives that support it (0x6502
+            bit 7; a PRL+ does not, and the start-up then fails naming the joint and
+            0x6502). The SYNC and PDO exchange runs every
             --exchange-ms N ms (default 4; a period whose worst-case bus load at 1 Mbit/s is
             over 80 % is refused); a joint whose TPDOs are missing for --stale-exchanges N
             exchanges in a row (default 5) faults the group. Before the loop starts, every
@@ -207,9 +210,10 @@ int parse_options(int argc, char** argv, RunOptions& opt) {
       opt.drives.first_node = static_cast<int>(number);
     } else if (a == "--mode" && has_value) {
       const std::string mode = argv[++i];
-      if (mode != "ip" && mode != "vl") return usage_error("--mode needs ip or vl, got", argv[i]);
-      opt.drives.mode = mode == "vl" ? hal::canopen::OperationMode::Velocity
-                                     : hal::canopen::OperationMode::InterpolatedPosition;
+      if (mode != "ip" && mode != "vl" && mode != "csp") return usage_error("--mode needs ip, vl or csp, got", argv[i]);
+      opt.drives.mode = mode == "vl"    ? hal::canopen::OperationMode::Velocity
+                        : mode == "csp" ? hal::canopen::OperationMode::CyclicSyncPosition
+                                        : hal::canopen::OperationMode::InterpolatedPosition;
     } else if (a == "--stale-exchanges" && has_value) {
       if (!parse_number(argv[++i], number) || number < 1.0 || number > 50.0 || number != std::floor(number)) {
         return usage_error("--stale-exchanges needs a whole number from 1 to 50, got", argv[i]);

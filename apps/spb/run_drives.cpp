@@ -166,7 +166,9 @@ int RunDrives::open_canopen(const RunDriveOptions& options, hal::Clock& clock) {
   int n = std::snprintf(text, sizeof text,
                         "CANopen CiA 402 in %s mode, nodes %d-%d on %s, exchange every %d ms (bus load %.0f %% "
                         "worst case), enabled in %.0f ms; vendor 0x%08X, firmware revisions",
-                        options.mode == co::OperationMode::Velocity ? "vl" : "interpolated position",
+                        options.mode == co::OperationMode::Velocity             ? "vl"
+                        : options.mode == co::OperationMode::CyclicSyncPosition ? "cyclic synchronous position"
+                                                                                : "interpolated position",
                         options.first_node, options.first_node + kLwa4dDofs - 1, options.iface.c_str(),
                         options.exchange_ms, load.ok() ? load.value().worst_case * 100.0 : 0.0,
                         static_cast<double>((clock.now() - t0).count()) * 1e-6,

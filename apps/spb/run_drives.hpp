@@ -28,7 +28,8 @@ struct RunDriveOptions {
   int exchange_ms = 4;     ///< canopen: SYNC/PDO exchange period (ms)
   int stale_exchanges = 5; ///< canopen: exchanges in a row without TPDOs before a joint faults
   /// canopen: interpolated position (0x60C1, INT32 milli-degrees: the joints' full speed) or
-  /// velocity "vl" (0x6042, INT16 milli-degrees/s: at most 32.767 degrees/s)
+  /// velocity "vl" (0x6042, INT16 milli-degrees/s: at most 32.767 degrees/s), or cyclic
+  /// synchronous position "csp" (0x607A, INT32 milli-degrees, for drives that have it)
   hal::canopen::OperationMode mode = hal::canopen::OperationMode::InterpolatedPosition;
   double enable_timeout = 10.0;  ///< canopen: s allowed from start-up to Operation Enabled
 };

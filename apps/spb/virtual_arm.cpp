@@ -37,11 +37,18 @@ using Clock = std::chrono::steady_clock;
 constexpr const char* kUsage =
     "usage: spb virtual-arm --iface IFACE [--nodes N] [--first-node ID] [--duration S]\n"
     "                       [--initial-deg A,B,...] [--fault-clock start|enabled] [--rt]\n"
-    "                       [--mode-delay-ms MS] [--left-over] [FAULT...]\n"
+    "                       [--mode-delay-ms MS] [--left-over] [--csp]\n"
+    "                       [--following-error-window MDEG] [FAULT...]\n"
     "Simulates PRL+-like CiA 402 drives (node ids ID..ID+N-1, default 3..9) on IFACE.\n"
     "--mode-delay-ms: time from writing 0x6060 until 0x6061 shows the mode (default 30).\n"
     "--left-over: power on with what another tool left (0x604C = 1/24000, 0x60C2 = 10 ms,\n"
     "0x200E = 100) instead of the DCF's defaults.\n"
+    "--csp: the drives also support cyclic synchronous position (0x6502 bit 7, 0x6060 = 8,\n"
+    "0x607A in RPDO1); without it they refuse csp as a PRL+ does. In csp a drive follows\n"
+    "0x607A only in Operation Enabled and faults on a target further from the last one than\n"
+    "its maximum velocity allows in one 0x60C2 period (EMCY 8400) or on a following error\n"
+    "beyond 0x6065 (EMCY 8611, statusword bit 13).\n"
+    "--following-error-window: 0x6065 at power-on in milli-degrees (default 2000).\n"
     "--initial-deg sets the joints' starting positions in degrees (default all 0).\n"
     "--rt locks memory and runs SCHED_FIFO priority 70 (below spb run --rt), as drive firmware\n"
     "would not be starved by the host; a failed step is reported and the arm runs anyway.\n"
@@ -177,6 +184,10 @@ int virtual_arm_main(int argc, char** argv) {
       config.left_over = true;
       continue;
     }
+    if (std::strcmp(a, "--csp") == 0) {
+      config.csp = true;
+      continue;
+    }
     if (i + 1 >= argc) {
       std::fprintf(stderr, "spb virtual-arm: %s needs a value (see spb virtual-arm --help)\n", in_quotes(a).c_str());
       return 2;
@@ -225,6 +236,12 @@ int virtual_arm_main(int argc, char** argv) {
       double ms = 0.0;
       if (!parse_decimal_in(v, 0.0, 10000.0, ms)) return bad("expected 0..10000 ms");
       config.mode_delay = std::chrono::duration_cast<hal::Nanoseconds>(std::chrono::duration<double, std::milli>(ms));
+      continue;
+    }
+    if (std::strcmp(a, "--following-error-window") == 0) {
+      std::int64_t window = 0;
+      if (!parse_integer(v, 1, 360000, window)) return bad("expected whole milli-degrees 1..360000");
+      config.following_error_window_mdeg = static_cast<std::uint32_t>(window);
       continue;
     }
     if (std::strcmp(a, "--duration") == 0) {
@@ -339,8 +356,8 @@ int virtual_arm_main(int argc, char** argv) {
   const Clock::time_point start = Clock::now();
   auto elapsed = [&] { return std::chrono::duration_cast<hal::Nanoseconds>(Clock::now() - start); };
   arm.power_on(elapsed());
-  std::printf("spb virtual-arm: %d nodes (ids %d..%d) on %s\n", arm.nodes(), config.first_node,
-              config.first_node + arm.nodes() - 1, iface);
+  std::printf("spb virtual-arm: %d nodes (ids %d..%d) on %s%s\n", arm.nodes(), config.first_node,
+              config.first_node + arm.nodes() - 1, iface, config.csp ? ", csp supported" : "");
   std::fflush(stdout);
   timespec next{};
   ::clock_gettime(CLOCK_MONOTONIC, &next);

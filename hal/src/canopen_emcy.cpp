@@ -58,7 +58,8 @@ const char* describe_emcy(std::uint16_t error_code) noexcept {
     case 0x8220: return "PDO length exceeded";
     case 0x8240: return "unexpected SYNC data length";
     case emcy_code::kRpdoTimeout: return "RPDO timeout";
-    case 0x8611: return "following error";
+    case emcy_code::kVelocityController: return "velocity speed controller";
+    case emcy_code::kFollowingError: return "following error";
     case emcy_code::kPositionLimit: return "position reference limit";
     case emcy_code::kSyncController: return "sync controller";
     default: return emcy_category(error_code);

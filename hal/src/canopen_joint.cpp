@@ -87,6 +87,7 @@ const char* to_string(JointFault f) noexcept {
     case JointFault::NotRemote: return "drive not in remote (statusword bit 9 clear)";
     case JointFault::InternalLimit: return "internal limit active (statusword bit 11)";
     case JointFault::NmtState: return "node no longer operational (heartbeat)";
+    case JointFault::FollowingError: return "following error (statusword bit 13)";
   }
   return "unknown";
 }
@@ -142,11 +143,19 @@ std::size_t build_config_sequence(const JointConfig& c, std::array<SdoStep, kMax
   } else if (c.mode == OperationMode::Velocity) {
     w.write_checked(object::kVlDimensionFactor, 1, 4, static_cast<std::uint32_t>(c.vl_factor_numerator));
     w.write_checked(object::kVlDimensionFactor, 2, 4, static_cast<std::uint32_t>(c.vl_factor_denominator));
+  } else if (c.mode == OperationMode::CyclicSyncPosition && c.following_error_window_mdeg > 0) {
+    w.write_checked(object::kFollowingErrorWindow, 0, 4, c.following_error_window_mdeg);
   }
-  w.pdo({object::kRpdo1Communication, object::kRpdo1Mapping, kRpdo1Base + id, 3,
-         {pdo_mapping_entry(object::kControlword, 0, 16),
-          pdo_mapping_entry(object::kVlTargetVelocity, 0, 16),
-          pdo_mapping_entry(object::kIpDataRecord, 1, 32)}});
+  if (c.mode == OperationMode::CyclicSyncPosition) {
+    // csp: the controlword and the target position 0x607A, one set-point per SYNC (CiA 402).
+    w.pdo({object::kRpdo1Communication, object::kRpdo1Mapping, kRpdo1Base + id, 2,
+           {pdo_mapping_entry(object::kControlword, 0, 16), pdo_mapping_entry(object::kTargetPosition, 0, 32), 0}});
+  } else {
+    w.pdo({object::kRpdo1Communication, object::kRpdo1Mapping, kRpdo1Base + id, 3,
+           {pdo_mapping_entry(object::kControlword, 0, 16),
+            pdo_mapping_entry(object::kVlTargetVelocity, 0, 16),
+            pdo_mapping_entry(object::kIpDataRecord, 1, 32)}});
+  }
   w.pdo({object::kTpdo1Communication, object::kTpdo1Mapping, kTpdo1Base + id, 2,
          {pdo_mapping_entry(object::kStatusword, 0, 16),
           pdo_mapping_entry(object::kModesOfOperationDisplay, 0, 8), 0}});
@@ -168,7 +177,7 @@ Status CanopenJoint::bind(CanBus& bus, const JointConfig& config) noexcept {
       (config.node_heartbeat.count() > 0 && config.node_heartbeat_timeout <= config.node_heartbeat) ||
       config.enable_timeout_cycles == 0 || config.sync_timeout_factor == 0 || config.interpolation_period_ms == 0 ||
       config.vl_factor_numerator <= 0 || config.vl_factor_denominator <= 0 || config.mode_poll_period.count() <= 0 ||
-      config.mode_timeout < config.mode_poll_period) {
+      config.mode_timeout < config.mode_poll_period || supported_mode_bit(config.mode) == 0) {
     return Error::InvalidArgument;
   }
   const Status s = sdo_.bind(bus, config.node_id, config.sdo_timeout);
@@ -466,6 +475,10 @@ Status CanopenJoint::exchange(double period_s) noexcept {
   const Cia402State state = have_statusword_ ? decode_statusword(statusword_) : Cia402State::NotReadyToSwitchOn;
   const bool mode_ok = mode_display_ == static_cast<std::int8_t>(config_.mode);
   const bool ip = config_.mode == OperationMode::InterpolatedPosition;
+  const bool csp = config_.mode == OperationMode::CyclicSyncPosition;
+  // Bit 12 is "ip mode active" in ip and "drive follows the command value" in csp: without it
+  // the drive does not use the position target.
+  const bool following = (statusword_ & (ip ? statusword::kIpModeActive : statusword::kCspFollowsTarget)) != 0;
   const bool remote = (statusword_ & statusword::kRemote) != 0;
   // Operation Enabled with the mode's bits (0x1F in ip, 0x7F in vl): without them the drive
   // is enabled but ignores its set-points.
@@ -480,8 +493,9 @@ Status CanopenJoint::exchange(double period_s) noexcept {
           break;
         }
         cw = run_cw;
-        // In ip, set-points start once the drive reports "ip mode active" (bit 12).
-        if (!ip || (statusword_ & statusword::kIpModeActive) != 0) {
+        // In ip and csp, set-points start once the drive reports bit 12 (ip mode active, or
+        // following the target position).
+        if ((!ip && !csp) || following) {
           phase_ = JointPhase::Enabled;
           vl_target_ = 0;  // setpoints start only after Operation Enabled is confirmed
           ip_velocity_ = 0.0;
@@ -513,8 +527,12 @@ Status CanopenJoint::exchange(double period_s) noexcept {
         fault(JointFault::InternalLimit, emcy_code::kPositionLimit);
         break;
       }
-      if (ip && !halt_ && (statusword_ & statusword::kIpModeActive) == 0) {
-        fault(JointFault::StateLost, emcy_code::kGeneric);  // the drive stopped interpolating
+      if ((ip || csp) && !halt_ && !following) {
+        fault(JointFault::StateLost, emcy_code::kGeneric);  // the drive stopped following its targets
+        break;
+      }
+      if (csp && (statusword_ & statusword::kCspFollowingError) != 0) {
+        fault(JointFault::FollowingError, last_emcy_.error_code != 0 ? last_emcy_.error_code : emcy_code::kFollowingError);
         break;
       }
       cw = run_cw;
@@ -544,12 +562,16 @@ Status CanopenJoint::exchange(double period_s) noexcept {
   ip_target_ = static_cast<std::int32_t>(std::lround(ip_position_));
   // No set-point the master does not know: until the drive's first position (TPDO3) of this
   // session has arrived, no RPDO goes out (the drive waits in its state, and the ip target
-  // sent before 'ip mode active' is always the drive's own position).
+  // sent before 'ip mode active' is always the drive's own position; the same in csp).
   if (!have_position_) return {};
-  CanFrame f = make_frame(kRpdo1Base + config_.node_id, 8);
+  CanFrame f = make_frame(kRpdo1Base + config_.node_id, csp ? 6 : 8);
   put_u16(&f.data[0], cw);
-  put_u16(&f.data[2], static_cast<std::uint16_t>(vl));
-  put_u32(&f.data[4], static_cast<std::uint32_t>(ip_target_));
+  if (csp) {
+    put_u32(&f.data[2], static_cast<std::uint32_t>(ip_target_));
+  } else {
+    put_u16(&f.data[2], static_cast<std::uint16_t>(vl));
+    put_u32(&f.data[4], static_cast<std::uint32_t>(ip_target_));
+  }
   last_cw_ = cw;
   return send(f);
 }

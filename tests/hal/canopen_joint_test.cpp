@@ -206,6 +206,109 @@ TEST_F(JointRig, IpModeIsSwitchedOnWithBit4AndSetpointsWaitForIpModeActive) {
   EXPECT_EQ(joint.fault_cause(), JointFault::StateLost);
 }
 
+// Cyclic synchronous position (CiA 402 mode 8): supported-modes bit 7 checked, 0x6065 written
+// and read back, RPDO1 = controlword + target position 0x607A, mode 8 confirmed by 0x6061.
+TEST_F(JointRig, CspStartUpChecksBit7AndMapsTheTargetPosition) {
+  node.objects[{0x6502, 0}] = 0xC3U;  // pp, vl, ip and csp
+  config.mode = co::OperationMode::CyclicSyncPosition;
+  config.following_error_window_mdeg = 5000;
+  ASSERT_TRUE(joint.bind(bus, config).ok());
+  start();
+  const std::vector<Request> r = sdo_requests(bus.sent);
+  const auto has = [&](const Request& q) { return std::find(r.begin(), r.end(), q) != r.end(); };
+  const auto at = [&](const Request& q) { return std::find(r.begin(), r.end(), q) - r.begin(); };
+  EXPECT_TRUE(has({0x40, 0x6502, 0, 0}));
+  EXPECT_TRUE(has({0x23, 0x6065, 0, 5000}));
+  EXPECT_TRUE(has({0x40, 0x6065, 0, 0}));
+  EXPECT_TRUE(has({0x2F, 0x60C2, 1, 4}));
+  EXPECT_TRUE(has({0x2F, 0x60C2, 2, 0xFD}));
+  EXPECT_FALSE(has({0x23, 0x604C, 2, 6000})) << "no vl scaling in csp";
+  EXPECT_FALSE(has({0x2B, 0x60C0, 0, 0})) << "no ip sub-mode in csp";
+  // RPDO1 in the CiA 301 order: disable, count 0, two entries, count 2, type, enable.
+  const std::vector<Request> rpdo = {{0x23, 0x1400, 1, 0x8000'0203U}, {0x2F, 0x1600, 0, 0},
+                                     {0x23, 0x1600, 1, 0x6040'0010U}, {0x23, 0x1600, 2, 0x607A'0020U},
+                                     {0x2F, 0x1600, 0, 2},            {0x2F, 0x1400, 2, 1},
+                                     {0x23, 0x1400, 1, 0x203}};
+  const auto first = at(rpdo.front());
+  ASSERT_LT(static_cast<std::size_t>(first) + rpdo.size(), r.size());
+  EXPECT_EQ(std::vector<Request>(r.begin() + first, r.begin() + first + static_cast<std::ptrdiff_t>(rpdo.size())), rpdo);
+  EXPECT_FALSE(has({0x23, 0x1600, 3, 0x60C1'0120U}));
+  EXPECT_TRUE(has({0x2F, 0x6060, 0, 8}));
+  EXPECT_LT(at({0x2F, 0x6060, 0, 8}), at({0x40, 0x6061, 0, 0}));
+  EXPECT_EQ(payload(bus.sent.back()), (Bytes{0x01, kId}));  // NMT start
+}
+
+TEST_F(JointRig, CspIsRefusedByADriveWithoutSupportedModesBit7) {
+  config.mode = co::OperationMode::CyclicSyncPosition;  // the node reports 0x43, as a PRL+
+  ASSERT_TRUE(joint.bind(bus, config).ok());
+  ASSERT_TRUE(joint.initialise(now).ok());
+  for (int i = 0; i < 10; ++i) tick();
+  EXPECT_EQ(joint.phase(), JointPhase::Fault);
+  EXPECT_EQ(joint.fault_cause(), JointFault::ConfigMismatch);
+  EXPECT_EQ(joint.fault_code(), 0x6502'00U);
+  EXPECT_EQ(std::count_if(bus.sent.begin(), bus.sent.end(), [](const CanFrame& f) { return f.id == 0x203U; }), 0);
+}
+
+// In csp the drive follows 0x607A in Operation Enabled without controlword mode bits; the
+// master sends its targets once statusword bit 12 says the drive follows them, starting from
+// the drive's own position, and integrates the unclamped velocity (beyond vl's INT16).
+TEST_F(JointRig, CspTargetsStartAtTheDrivePositionOnceBit12IsSetAndIntegrateTheVelocity) {
+  node.objects[{0x6502, 0}] = 0xC3U;
+  config.mode = co::OperationMode::CyclicSyncPosition;
+  ASSERT_TRUE(joint.bind(bus, config).ok());
+  start();
+  cycle(0x0240, 8, -5000);
+  cycle(0x0221, 8, -5000);
+  EXPECT_EQ(cycle(0x0233, 8, -5000), 0x0007);
+  EXPECT_EQ(cycle(0x0237, 8, -5000), 0x000F);
+  joint.set_velocity(0, 50000.0);  // 50 degrees/s: no vl target could carry it
+  EXPECT_EQ(cycle(0x0237, 8, -5000), 0x000F);  // Operation Enabled: no mode bits in csp
+  EXPECT_EQ(joint.phase(), JointPhase::Starting) << "no targets before statusword bit 12";
+  CanFrame rpdo = bus.sent.back();
+  ASSERT_EQ(rpdo.id, 0x203U);
+  EXPECT_EQ(rpdo.len, 6);
+  EXPECT_EQ(static_cast<std::int32_t>(co::get_u32(&rpdo.data[2])), -5000) << "the drive's own position";
+  EXPECT_EQ(cycle(0x1237, 8, -5000), 0x000F);  // bit 12: the drive follows the target
+  EXPECT_EQ(static_cast<std::int32_t>(co::get_u32(&bus.sent.back().data[2])), -5000);
+  EXPECT_EQ(cycle(0x1237, 8, -5000), 0x000F);  // seen: set-points from this exchange on
+  EXPECT_EQ(joint.phase(), JointPhase::Enabled);
+  EXPECT_EQ(static_cast<std::int32_t>(co::get_u32(&bus.sent.back().data[2])), -5000) << "a command before enabling is dropped";
+  joint.set_velocity(0, 50000.0);
+  cycle(0x1237, 8, -4900);
+  rpdo = bus.sent.back();
+  EXPECT_EQ(rpdo.len, 6);
+  EXPECT_EQ(static_cast<std::int32_t>(co::get_u32(&rpdo.data[2])), -4800);  // -5000 + 50000 * 0.004
+  EXPECT_EQ(joint.ip_target(), -4800);
+  // The integrated target, not the measured position (-4900 here), is the base of the next.
+  cycle(0x1237, 8, -4900);
+  EXPECT_EQ(static_cast<std::int32_t>(co::get_u32(&bus.sent.back().data[2])), -4600);
+  joint.set_halt(true);  // halted: the target holds the drive's position
+  ASSERT_TRUE(joint.exchange(0.004).ok());
+  EXPECT_EQ(co::get_u16(&bus.sent.back().data[0]), 0x010F);
+  EXPECT_EQ(static_cast<std::int32_t>(co::get_u32(&bus.sent.back().data[2])), -4900);
+}
+
+TEST_F(JointRig, CspFaultsWhenTheDriveStopsFollowingOrReportsAFollowingError) {
+  node.objects[{0x6502, 0}] = 0xC3U;
+  config.mode = co::OperationMode::CyclicSyncPosition;
+  ASSERT_TRUE(joint.bind(bus, config).ok());
+  start();
+  for (int sw : {0x0240, 0x0221, 0x0233, 0x0237, 0x1237, 0x1237}) cycle(static_cast<std::uint16_t>(sw), 8);
+  ASSERT_EQ(joint.phase(), JointPhase::Enabled);
+  cycle(0x3237, 8);  // bit 13 while enabled
+  cycle(0x3237, 8);
+  EXPECT_EQ(joint.fault_cause(), JointFault::FollowingError);
+  EXPECT_EQ(joint.fault_code(), 0x8611U);
+
+  ASSERT_TRUE(joint.initialise(now).ok());
+  for (int i = 0; i < 10; ++i) tick();
+  for (int sw : {0x0240, 0x0221, 0x0233, 0x0237, 0x1237, 0x1237}) cycle(static_cast<std::uint16_t>(sw), 8);
+  ASSERT_EQ(joint.phase(), JointPhase::Enabled);
+  cycle(0x0237, 8);  // bit 12 cleared: the drive ignores its targets
+  cycle(0x0237, 8);
+  EXPECT_EQ(joint.fault_cause(), JointFault::StateLost);
+}
+
 TEST_F(JointRig, StatuswordRemoteAndInternalLimitBitsAreChecked) {
   start();
   cycle(0x0040);

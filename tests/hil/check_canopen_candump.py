@@ -7,8 +7,10 @@ enable) with the expected entries, the objects that survive NMT reset communicat
 (0x200E; 0x60C2 = the SYNC period in ms; 0x604C = 1/6000 in vl), NMT start after the last
 SDO; then the SYNC period, and the PDO lengths and contents: controlwords, statuswords, mode
 display, and the mode's own controlword once the drive is enabled (CiA 402: 0x1F in ip, bit
-4 "enable ip mode"; 0x7F in vl, bits 4-6 the ramp generator), an ip target that holds the
-actual position until the drive reports "ip mode active" (statusword bit 12). Exit 0 when
+4 "enable ip mode"; 0x7F in vl, bits 4-6 the ramp generator; 0x0F in csp, no mode bits, with
+RPDO1 = controlword + target position 0x607A, 6 bytes), a position target (ip or csp) that
+holds the actual position until the drive reports bit 12 ("ip mode active" in ip, "drive
+follows the command value" in csp). Exit 0 when
 all hold, 1 with one line per failure otherwise. With --released, also the end of the session:
 after the last SYNC every node is sent NMT reset communication and boots up, the master
 sends that node nothing more, and no node reports an EMCY error (a heartbeat loss) in the
@@ -24,9 +26,12 @@ EXPECTED_MAPPING = {
     0x1A00: (0x1800, 0x180, [0x60410010, 0x60610008]),
     0x1A02: (0x1802, 0x380, [0x60640020, 0x606C0020]),
 }
+# In csp (mode 8) RPDO1 carries the controlword and the target position 0x607A (CiA 402).
+CSP_RPDO = (0x1400, 0x200, [0x60400010, 0x607A0020])
+RPDO_LENGTH = {2: 8, 7: 8, 8: 6}
 # The state machine's commands (CiA 402), then the words that run each mode.
 CONTROLWORDS = {0x0000, 0x0002, 0x0006, 0x0007, 0x000F, 0x0080}
-RUN_CONTROLWORD = {7: 0x001F, 2: 0x007F}
+RUN_CONTROLWORD = {7: 0x001F, 2: 0x007F, 8: 0x000F}  # csp: no mode bits
 HALT = 0x0100
 # RPDOs in enable-operation form without the mode's bits tolerated after the first Operation
 # Enabled statusword: the master's exchange may have gone out just before it read that TPDO.
@@ -83,16 +88,18 @@ def check_node(frames, node, failures, sync_period_ms):
             pending = None
     if pending is not None:
         fail("NMT start before the last SDO answer")
+    mode = next((v for (i, s, v) in writes if (i, s) == (0x6060, 0)), None)
     for mapping, (comm, base, entries) in EXPECTED_MAPPING.items():
+        if mapping == 0x1600 and mode == 8:
+            comm, base, entries = CSP_RPDO
         seq = [(i, s, v) for (i, s, v) in writes if i in (mapping, comm)]
         expected = [(comm, 1, 0x80000000 | (base + node)), (mapping, 0, 0)]
         expected += [(mapping, k + 1, e) for k, e in enumerate(entries)]
         expected += [(mapping, 0, len(entries)), (comm, 2, 1), (comm, 1, base + node)]
         if seq != expected:
             fail(f"PDO {mapping:04x} sequence {[(hex(i), s, hex(v)) for i, s, v in seq]} != CiA 301 order")
-    mode = next((v for (i, s, v) in writes if (i, s) == (0x6060, 0)), None)
-    if mode not in (2, 7):
-        fail(f"mode of operation {mode} written, expected 2 (vl) or 7 (ip)")
+    if mode not in (2, 7, 8):
+        fail(f"mode of operation {mode} written, expected 2 (vl), 7 (ip) or 8 (csp)")
     if not any((i, s) == (0x200E, 0) for (i, s, v) in writes):
         fail("0x200E (sync timeout factor) never written: another tool's value would stay")
     period = round(sync_period_ms)
@@ -181,24 +188,28 @@ def main():
             continue
         kind = cob & 0x780
         if kind == 0x200:
-            cw = le(d[0:2]) if len(d) == 8 else None
-            run = RUN_CONTROLWORD.get(modes.get(n))
-            if len(d) != 8:
+            mode = modes.get(n)
+            length = RPDO_LENGTH.get(mode, 8)
+            cw = le(d[0:2]) if len(d) == length else None
+            run = RUN_CONTROLWORD.get(mode)
+            if len(d) != length:
                 failures.append(f"RPDO of node {n} has {len(d)} bytes")
             elif cw not in CONTROLWORDS and cw not in (run, (run or 0) | HALT):
                 failures.append(f"RPDO of node {n}: controlword {cw:04x} (mode {modes.get(n)})")
-            elif not enabled[n] and le(d[2:4]) != 0:
+            elif mode != 8 and not enabled[n] and le(d[2:4]) != 0:
                 failures.append(f"node {n}: non-zero vl target before Operation Enabled")
             else:
                 ran[n] = ran[n] or cw in (run, (run or 0) | HALT)
-                if enabled[n] and cw in (0x000F, 0x010F):
+                if mode != 8 and enabled[n] and cw in (0x000F, 0x010F):
                     bare[n] += 1
                     if bare[n] == GRACE_RPDOS + 1:
                         failures.append(f"node {n}: enabled but controlword {cw:04x} lacks the mode's bits "
                                         f"({run:04x} expected)")
-                target = int.from_bytes(d[4:8], "little", signed=True)
-                if modes.get(n) == 7 and not ip_active[n] and position[n] is not None and target != position[n]:
-                    failures.append(f"node {n}: ip target {target} before 'ip mode active', position {position[n]}")
+                target = int.from_bytes(d[2:6] if mode == 8 else d[4:8], "little", signed=True)
+                # Bit 12: "ip mode active" in ip, "drive follows the command value" in csp.
+                if mode in (7, 8) and not ip_active[n] and position[n] is not None and target != position[n]:
+                    failures.append(f"node {n}: position target {target} before statusword bit 12, "
+                                    f"position {position[n]}")
         elif kind == 0x180:
             if len(d) != 3:
                 failures.append(f"TPDO1 of node {n} has {len(d)} bytes")
@@ -206,7 +217,7 @@ def main():
             sw = le(d[0:2])
             if sw & 0x6F == 0x27:
                 enabled[n] = True
-                if d[2] not in (2, 7):
+                if d[2] not in (2, 7, 8):
                     failures.append(f"node {n}: enabled with mode display {d[2]}")
             ip_active[n] = sw & 0x6F == 0x27 and bool(sw & 0x1000)
         elif kind == 0x380:

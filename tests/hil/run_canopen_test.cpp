@@ -129,6 +129,53 @@ TEST_F(RunCanopenHil, ScrewTaskCompletesWithinBoundsAndTheBusLogPassesTheIndepen
   EXPECT_EQ(std::system(check.c_str()), 0) << check;
 }
 
+// The same task in cyclic synchronous position (CiA 402 mode 8) against the virtual arm
+// configured for csp (--csp: 0x6502 bit 7, 0x607A mappable; it faults on a target beyond its
+// reach or a following error), with the ip run's bounds; the log must pass the same checker,
+// which knows csp's RPDO (controlword + 0x607A, 6 bytes) and run controlword 0x000F.
+TEST_F(RunCanopenHil, ScrewTaskInCspModeCompletesWithinTheSameBounds) {
+  const std::string dir = spb::test::vm_out_dir();
+  const std::string dump_log = dir + "/run_canopen_csp.candump";
+  const std::string telemetry = dir + "/run_canopen_csp.csv";
+  spb::test::CandumpRecorder dump(kIface, dump_log);
+  const pid_t arm = start_arm({"--csp"});
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto ran = run_command(spb() + " run --task screw --drives canopen --mode csp --iface " + kIface + kRunOptions +
+                               " --log " + telemetry);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::this_thread::sleep_for(1s);
+  stop_process(arm);
+  ASSERT_TRUE(dump.stop()) << "no candump log";
+  std::printf("%s%s", ran.out.c_str(), ran.err.c_str());
+  std::printf("csp run: %.1f s\n", seconds);
+  ASSERT_EQ(ran.exit_status, 0) << ran.err;
+  EXPECT_NE(ran.out.find("cyclic synchronous position mode"), std::string::npos) << ran.out;
+  EXPECT_NE(ran.out.find("ended: completed"), std::string::npos) << ran.out;
+  EXPECT_NE(ran.out.find("drives disabled"), std::string::npos) << ran.out;
+  const Telemetry t = read_telemetry(telemetry);
+  std::printf("telemetry: %d cycles run of %.0f, max position error %.3g m, max orientation error %.3g rad\n",
+              t.armed_cycles, t.last_armed_cycle + 1, t.max_position_error, t.max_orientation_error);
+  EXPECT_GE(t.last_armed_cycle, 11200);
+  EXPECT_LT(t.max_position_error, kMaxPositionError);
+  EXPECT_LT(t.max_orientation_error, kMaxOrientationError);
+  const std::string check = "python3 " + std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py " +
+                            dump_log + " --nodes 3-9 --sync-period-ms 4 --released";
+  EXPECT_EQ(std::system(check.c_str()), 0) << check;
+  const std::string csp_mapping = "grep -q '^([0-9.]*) " + std::string(kIface) + " 603#2300160220007A60' " + dump_log;
+  EXPECT_EQ(std::system(csp_mapping.c_str()), 0) << "0x1600:2 = 0x607A0020 written to node 3";
+}
+
+// A PRL+ as shipped has no csp (0x6502 = 0x43): spb run --mode csp must stop at start-up,
+// naming the joint and the object, and exit 1 without moving anything.
+TEST_F(RunCanopenHil, CspAgainstADriveWithoutItFailsTheStartUpNamingTheObject) {
+  const pid_t arm = start_arm({});
+  const auto ran = run_command(spb() + " run --task screw --drives canopen --mode csp --iface " + kIface + kRunOptions);
+  stop_process(arm);
+  std::printf("%s%s", ran.out.c_str(), ran.err.c_str());
+  EXPECT_EQ(ran.exit_status, 1) << ran.out << ran.err;
+  EXPECT_NE(ran.err.find("configuration read-back mismatch (code 0x00650200)"), std::string::npos) << ran.err;
+}
+
 // The same over the two emulated SJA1000 controllers (spb run on can0, the virtual arm on
 // can1): a real controller's txqueue of 10 frames fills (ENOBUFS) with one exchange of 7
 // RPDOs, SYNC and heartbeat, and the hand-back's 7 NMT frames share one identifier. Every

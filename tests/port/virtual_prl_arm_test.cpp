@@ -563,7 +563,9 @@ struct RawDrive {
       net.set_now(now);
       arm.update(now);
       spb::hal::CanFrame f;
-      while (net.endpoint(0).receive(f).value()) {}
+      while (net.endpoint(0).receive(f).value()) {
+        if (f.id == co::kSdoTxBase + kNode) sdo_answer = f;
+      }
     }
   }
   void write(std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint8_t size) {
@@ -591,8 +593,37 @@ struct RawDrive {
     for (const int cw : {0x0006, 0x0007, 0x000F}) exchange(static_cast<std::uint16_t>(cw), 0, 0);
     ASSERT_EQ(node().drive_state(), co::Cia402State::OperationEnabled);
   }
+  // RPDO1 remapped for csp by the CiA 301 sequence: controlword and target position 0x607A.
+  void map_csp() {
+    write(co::object::kRpdo1Communication, 1, co::kPdoInvalid | (co::kRpdo1Base + kNode), 4);
+    write(co::object::kRpdo1Mapping, 0, 0, 1);
+    write(co::object::kRpdo1Mapping, 1, co::pdo_mapping_entry(co::object::kControlword, 0, 16), 4);
+    write(co::object::kRpdo1Mapping, 2, co::pdo_mapping_entry(co::object::kTargetPosition, 0, 32), 4);
+    write(co::object::kRpdo1Mapping, 0, 2, 1);
+    write(co::object::kRpdo1Communication, 1, co::kRpdo1Base + kNode, 4);
+  }
+  // One csp exchange: the 6-byte RPDO (controlword, target position), the SYNC, then 4 ms.
+  void exchange_csp(std::uint16_t cw, std::int32_t target) {
+    spb::hal::CanFrame f = co::make_frame(co::kRpdo1Base + kNode, 6);
+    co::put_u16(&f.data[0], cw);
+    co::put_u32(&f.data[2], static_cast<std::uint32_t>(target));
+    send(f);
+    send(co::make_frame(co::kSyncCobId, 0));
+    step(kExchange);
+  }
+  void enable_csp(std::int32_t target) {
+    map_csp();
+    write(co::object::kIpTimePeriod, 1, 4, 1);
+    write(co::object::kModesOfOperation, 0, 8, 1);
+    step(50ms);
+    for (const int cw : {0x0006, 0x0007, 0x000F}) exchange_csp(static_cast<std::uint16_t>(cw), target);
+    ASSERT_EQ(node().drive_state(), co::Cia402State::OperationEnabled);
+  }
+  // The abort code of the last SDO answer, 0 when it was a confirmation.
+  std::uint32_t sdo_abort() const { return sdo_answer.data[0] == 0x80 ? co::get_u32(&sdo_answer.data[4]) : 0U; }
   spb::port::sim::VirtualPrlNode& node() { return arm.node(0); }
   static constexpr std::uint8_t kNode = 3;
+  spb::hal::CanFrame sdo_answer{};
   InProcessCanBus net;
   VirtualPrlArm arm;
   Nanoseconds now{0};
@@ -679,11 +710,161 @@ TEST(VirtualPrlDrive, SetpointTimeout0x200ECountsInterpolationPeriodsWithoutANew
   EXPECT_NE(d.node().drive_state(), co::Cia402State::OperationEnabled);
 }
 
+spb::port::sim::VirtualPrlConfig csp_drive() {
+  spb::port::sim::VirtualPrlConfig c;
+  c.csp = true;
+  return c;
+}
+
+TEST(VirtualPrlDrive, CspIsRefusedUnlessConfiguredAndThenShownIn6502) {
+  RawDrive prl;  // a PRL+: 0x6502 = 0x43, no csp
+  prl.write(co::object::kModesOfOperation, 0, 8, 1);
+  EXPECT_EQ(prl.sdo_abort(), co::sdo_abort::kValueRange);
+  prl.write(co::object::kRpdo1Communication, 1, co::kPdoInvalid | (co::kRpdo1Base + RawDrive::kNode), 4);
+  prl.write(co::object::kRpdo1Mapping, 0, 0, 1);
+  prl.write(co::object::kRpdo1Mapping, 1, co::pdo_mapping_entry(co::object::kTargetPosition, 0, 32), 4);
+  EXPECT_EQ(prl.sdo_abort(), co::sdo_abort::kNotMappable);
+  prl.step(50ms);
+  EXPECT_EQ(prl.node().mode(), 2);
+  RawDrive csp(csp_drive());
+  csp.write(co::object::kModesOfOperation, 0, 8, 1);
+  EXPECT_EQ(csp.sdo_abort(), 0U);
+  csp.step(50ms);
+  EXPECT_EQ(csp.node().mode(), 8);
+  spb::hal::CanFrame read = co::make_frame(co::kSdoRxBase + RawDrive::kNode, 8);
+  read.data[0] = 0x40;
+  co::put_u16(&read.data[1], co::object::kSupportedDriveModes);
+  csp.send(read);
+  csp.step(1ms);
+  EXPECT_EQ(co::get_u32(&csp.sdo_answer.data[4]), 0xC3U) << "pp, vl, ip and csp (bit 7)";
+}
+
+TEST(VirtualPrlDrive, CspFollowsTargetsOnlyInOperationEnabledWithoutModeBits) {
+  RawDrive d(csp_drive());
+  d.node().set_position_mdeg(1000.0);
+  d.map_csp();
+  d.write(co::object::kIpTimePeriod, 1, 4, 1);
+  d.write(co::object::kModesOfOperation, 0, 8, 1);
+  d.step(50ms);
+  d.exchange_csp(0x0006, 1300);
+  d.exchange_csp(0x0007, 1300);
+  EXPECT_EQ(d.node().position_mdeg(), 1000.0) << "switched on, not enabled: the target is ignored";
+  EXPECT_EQ(d.node().statusword() & co::statusword::kCspFollowsTarget, 0);
+  EXPECT_EQ(d.node().drive_state(), co::Cia402State::SwitchedOn) << "a far target outside Operation Enabled is no fault";
+  d.exchange_csp(0x000F, 1000);
+  EXPECT_NE(d.node().statusword() & co::statusword::kCspFollowsTarget, 0) << "bit 12: follows the command value";
+  for (const std::int32_t target : {1100, 1200, 1300}) {
+    d.exchange_csp(0x000F, target);  // 0x0F: no mode bits needed in csp
+    EXPECT_NEAR(d.node().position_mdeg(), target, 1e-9) << "reached over one 0x60C2 period";
+  }
+  d.exchange_csp(0x010F, 1400);  // halt: the target is not followed
+  EXPECT_NEAR(d.node().position_mdeg(), 1300.0, 1e-9);
+  EXPECT_EQ(d.node().statusword() & co::statusword::kCspFollowsTarget, 0);
+  d.exchange_csp(0x000F, 1300);
+  EXPECT_EQ(d.node().drive_state(), co::Cia402State::OperationEnabled);
+  EXPECT_EQ(d.node().csp_fault(), spb::port::sim::CspFault::None);
+}
+
+TEST(VirtualPrlDrive, CspFaultsOnATargetJumpBeyondItsMaximumVelocity) {
+  RawDrive d(csp_drive());
+  d.enable_csp(0);
+  d.exchange_csp(0x000F, 400);  // 100 degrees/s for 4 ms: just within reach
+  EXPECT_EQ(d.node().drive_state(), co::Cia402State::OperationEnabled);
+  d.exchange_csp(0x000F, 400 + 500);  // 125 degrees/s: out of reach
+  EXPECT_EQ(d.node().drive_state(), co::Cia402State::Fault);
+  EXPECT_EQ(d.node().csp_fault(), spb::port::sim::CspFault::TargetJump);
+  EXPECT_NEAR(d.node().position_mdeg(), 400.0, 1e-9) << "the drive did not jump";
+}
+
+TEST(VirtualPrlDrive, CspEnabledWithATargetFarFromThePositionFaults) {
+  RawDrive d(csp_drive());
+  d.node().set_position_mdeg(-20000.0);
+  d.map_csp();
+  d.write(co::object::kIpTimePeriod, 1, 4, 1);
+  d.write(co::object::kModesOfOperation, 0, 8, 1);
+  d.step(50ms);
+  for (const int cw : {0x0006, 0x0007, 0x000F}) d.exchange_csp(static_cast<std::uint16_t>(cw), 0);
+  EXPECT_EQ(d.node().drive_state(), co::Cia402State::Fault) << "target 0 sent to a drive at -20 degrees";
+  EXPECT_EQ(d.node().csp_fault(), spb::port::sim::CspFault::TargetJump);
+}
+
+TEST(VirtualPrlDrive, CspFollowingErrorBeyond6065SetsBit13AndFaults) {
+  RawDrive d(csp_drive());
+  d.write(co::object::kFollowingErrorWindow, 0, 50, 4);
+  EXPECT_EQ(d.node().following_error_window(), 50U);
+  d.map_csp();
+  d.write(co::object::kIpTimePeriod, 1, 8, 1);  // 8 ms against the 4 ms SYNC: the drive lags
+  d.write(co::object::kModesOfOperation, 0, 8, 1);
+  d.step(50ms);
+  for (const int cw : {0x0006, 0x0007, 0x000F}) d.exchange_csp(static_cast<std::uint16_t>(cw), 0);
+  ASSERT_EQ(d.node().drive_state(), co::Cia402State::OperationEnabled);
+  d.exchange_csp(0x000F, 80);
+  EXPECT_NEAR(d.node().position_mdeg(), 40.0, 1e-9);  // half way: error 40 within 50
+  EXPECT_EQ(d.node().drive_state(), co::Cia402State::OperationEnabled);
+  d.exchange_csp(0x000F, 200);  // error 200 - 120 = 80 > 50
+  EXPECT_EQ(d.node().drive_state(), co::Cia402State::Fault);
+  EXPECT_EQ(d.node().csp_fault(), spb::port::sim::CspFault::FollowingError);
+  EXPECT_NE(d.node().statusword() & co::statusword::kCspFollowingError, 0);
+}
+
+TEST(VirtualPrlArm, CspModeTracksVelocitiesAndReachesEachTargetWithinTheExchange) {
+  Rig rig(lwa4_config(co::OperationMode::CyclicSyncPosition));
+  rig.arm = std::make_unique<VirtualPrlArm>(rig.net->endpoint(1), csp_drive());
+  rig.arm->power_on(rig.now);
+  ASSERT_TRUE(rig.enable_and_wait());
+  const auto v = moving_command();
+  rig.step(8ms);
+  const auto start = rig.drives->read();
+  ASSERT_TRUE(rig.drives->command_velocity(v).ok());
+  rig.step(1000ms);
+  const auto end = rig.drives->read();
+  ASSERT_TRUE(end.valid);
+  for (int i = 0; i < kDofs; ++i) {
+    EXPECT_EQ(rig.arm->node(i).mode(), 8);
+    EXPECT_EQ(rig.arm->node(i).controlword(), 0x000F) << "no mode bits in csp";
+    EXPECT_EQ(rig.arm->node(i).interpolation_period(), Nanoseconds{kExchange});
+    EXPECT_NE(rig.drives->joint(i).statusword() & co::statusword::kCspFollowsTarget, 0) << i;
+    EXPECT_NEAR(rig.arm->node(i).position_mdeg(), rig.drives->joint(i).ip_target(), 1.0) << "joint " << i;
+    EXPECT_EQ(rig.arm->node(i).target_position(), rig.drives->joint(i).ip_target()) << "joint " << i;
+    EXPECT_NEAR(end.position(i) - start.position(i), v(i), std::abs(v(i)) * 0.02 + 1e-4) << "joint " << i;
+    EXPECT_EQ(rig.arm->node(i).csp_fault(), spb::port::sim::CspFault::None);
+  }
+}
+
+TEST(VirtualPrlArm, CspAgainstAPrlPlusFailsTheStartUpOnSupportedModes) {
+  Rig rig(lwa4_config(co::OperationMode::CyclicSyncPosition));  // the arm as shipped: no csp
+  EXPECT_TRUE(rig.drives->enable().ok());
+  rig.step(kStartupBudget);
+  ASSERT_EQ(rig.drives->status().state, DriveState::Fault);
+  EXPECT_EQ(rig.drives->joint(0).fault_cause(), JointFault::ConfigMismatch);
+  EXPECT_EQ(rig.drives->joint(0).fault_code(), 0x6502'00U);
+  for (int i = 0; i < kDofs; ++i) EXPECT_EQ(rig.arm->node(i).mode(), 2);
+}
+
+TEST(VirtualPrlArm, ACspCommandBeyondTheDrivesReachFaultsTheDriveNotTheArm) {
+  Rig rig(lwa4_config(co::OperationMode::CyclicSyncPosition));
+  rig.arm = std::make_unique<VirtualPrlArm>(rig.net->endpoint(1), csp_drive());
+  rig.arm->power_on(rig.now);
+  ASSERT_TRUE(rig.enable_and_wait());
+  Eigen::Matrix<double, kDofs, 1> v = Eigen::Matrix<double, kDofs, 1>::Zero();
+  v(3) = 3.0;  // 172 degrees/s, beyond the drive's 100
+  ASSERT_TRUE(rig.drives->command_velocity(v).ok());
+  rig.step(40ms);
+  EXPECT_EQ(rig.arm->node(3).csp_fault(), spb::port::sim::CspFault::TargetJump);
+  ASSERT_EQ(rig.drives->status().state, DriveState::Fault);
+  EXPECT_EQ(rig.drives->joint(3).fault_code(), co::emcy_code::kVelocityController);
+  EXPECT_LT(std::abs(rig.arm->node(3).position_mdeg()), 1.0) << "it faulted instead of jumping";
+}
+
 // A whole session (start-up, motion, disable, hand-back) recorded from a third endpoint in
 // `candump -L` form; `rewrite` may alter the frames before they are written.
 std::string record_session(co::OperationMode mode, const std::string& name,
                            const std::function<void(spb::hal::CanFrame&)>& rewrite) {
   Rig rig(lwa4_config(mode));
+  if (mode == co::OperationMode::CyclicSyncPosition) {
+    rig.arm = std::make_unique<VirtualPrlArm>(rig.net->endpoint(1), csp_drive());
+    rig.arm->power_on(rig.now);
+  }
   spb::hal::CanBus& recorder = rig.net->endpoint(2);
   const std::string path = testing::TempDir() + name;
   std::FILE* out = std::fopen(path.c_str(), "w");
@@ -725,6 +906,7 @@ TEST(VirtualPrlArm, TheBusLogOfASessionPassesTheIndependentCheckerInBothModes) {
   const auto keep = [](spb::hal::CanFrame&) {};
   EXPECT_EQ(independent_check(record_session(co::OperationMode::InterpolatedPosition, "/ip.log", keep)), 0);
   EXPECT_EQ(independent_check(record_session(co::OperationMode::Velocity, "/vl.log", keep)), 0);
+  EXPECT_EQ(independent_check(record_session(co::OperationMode::CyclicSyncPosition, "/csp.log", keep)), 0);
 }
 
 TEST(VirtualPrlArm, TheIndependentCheckerRefusesAnEnabledDriveWithoutItsModesBits) {

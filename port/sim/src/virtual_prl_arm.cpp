@@ -29,7 +29,7 @@ constexpr double kShippedVlDenominator = 6000.0;
 
 using co::pdo_mapping_entry;
 
-bool rpdo_mappable(std::uint32_t e) noexcept {
+bool base_rpdo_mappable(std::uint32_t e) noexcept {
   return e == pdo_mapping_entry(co::object::kControlword, 0, 16) ||
          e == pdo_mapping_entry(co::object::kVlTargetVelocity, 0, 16) ||
          e == pdo_mapping_entry(co::object::kIpDataRecord, 1, 32) ||
@@ -66,6 +66,19 @@ void VirtualPrlNode::attach(hal::CanBus& bus, std::uint8_t id, const VirtualPrlC
   max_velocity_ = config.max_velocity_mdeg_s;
   mode_delay_ = config.mode_delay;
   left_over_ = config.left_over;
+  csp_supported_ = config.csp;
+  default_following_window_ = config.following_error_window_mdeg;
+}
+
+bool VirtualPrlNode::rpdo_mappable(std::uint32_t e) const noexcept {
+  // 0x607A exists in any drive with pp; mappable here only with csp (the PRL+'s own mapping
+  // rules for it are not published in the sources spb uses).
+  return base_rpdo_mappable(e) || (csp_supported_ && e == pdo_mapping_entry(co::object::kTargetPosition, 0, 32));
+}
+
+bool VirtualPrlNode::csp_following() const noexcept {
+  return mode_ == static_cast<std::int8_t>(co::OperationMode::CyclicSyncPosition) &&
+         state_ == Cia402State::OperationEnabled && (applied_controlword_ & co::controlword::kHalt) == 0;
 }
 
 Nanoseconds VirtualPrlNode::interpolation_period() const noexcept {
@@ -109,6 +122,11 @@ void VirtualPrlNode::power_on(Nanoseconds now) noexcept {
   mode_requested_ = 2;
   vl_target_ = 0;
   ip_target_ = 0;
+  csp_target_ = 0;
+  csp_was_following_ = false;
+  following_error_ = false;
+  csp_fault_ = CspFault::None;
+  following_window_ = default_following_window_;
   velocity_ = 0.0;
   limit_min_ = -default_limit_;
   limit_max_ = default_limit_;
@@ -134,6 +152,8 @@ std::uint16_t VirtualPrlNode::statusword() const noexcept {
   if (ip && state_ == Cia402State::OperationEnabled && (applied_controlword_ & co::controlword::kEnableIpMode) != 0) {
     sw = static_cast<std::uint16_t>(sw | co::statusword::kIpModeActive);
   }
+  if (csp_following()) sw = static_cast<std::uint16_t>(sw | co::statusword::kCspFollowsTarget);
+  if (following_error_) sw = static_cast<std::uint16_t>(sw | co::statusword::kCspFollowingError);
   if (at_limit_) sw = static_cast<std::uint16_t>(sw | co::statusword::kInternalLimit);
   if (velocity_ == 0.0) sw = static_cast<std::uint16_t>(sw | co::statusword::kTargetReached);
   return sw;
@@ -250,11 +270,19 @@ void VirtualPrlNode::step_motion(double dt) noexcept {
         v = period > 0.0 ? (ip_target_ - position_) / period : 0.0;
       }
     }
+    const bool csp = mode_ == static_cast<std::int8_t>(co::OperationMode::CyclicSyncPosition);
+    if (csp) {
+      // csp: each target (0x607A of the RPDO before this SYNC) is reached over the drive's
+      // own period 0x60C2, as in ip; no controlword mode bits (CiA 402).
+      const double period = static_cast<double>(interpolation_period().count()) * 1e-9;
+      v = period > 0.0 ? (csp_target_ - position_) / period : 0.0;
+    }
     v = std::clamp(v, -static_cast<double>(max_velocity_), static_cast<double>(max_velocity_));
     double step = v * dt;
-    if (mode_ == static_cast<std::int8_t>(co::OperationMode::InterpolatedPosition) &&
-        std::abs(step) > std::abs(ip_target_ - position_)) {
-      step = ip_target_ - position_;  // reached the set-point within this cycle
+    const bool position_mode = csp || mode_ == static_cast<std::int8_t>(co::OperationMode::InterpolatedPosition);
+    const std::int32_t target = csp ? csp_target_ : ip_target_;
+    if (position_mode && std::abs(step) > std::abs(target - position_)) {
+      step = target - position_;  // reached the set-point within this cycle
       v = step / dt;
     }
     p = position_ + step;
@@ -279,6 +307,7 @@ void VirtualPrlNode::on_sync(Nanoseconds now) noexcept {
   if (before == Cia402State::Fault && state_ != Cia402State::Fault) {
     if (nmt_start_since_fault_) {
       error_register_ = 0;
+      following_error_ = false;
       send(co::emcy_frame(id_, 0, 0));
     } else {
       state_ = Cia402State::Fault;
@@ -287,13 +316,43 @@ void VirtualPrlNode::on_sync(Nanoseconds now) noexcept {
   }
   if (before != Cia402State::OperationEnabled && state_ == Cia402State::OperationEnabled) last_setpoint_ = now;
   applied_controlword_ = controlword_;
+  check_csp_target();
   step_motion(dt);
+  check_following_error();
   if (drop_tpdos_ > 0) {
     --drop_tpdos_;
     return;
   }
   send_tpdo(tpdo1_, 0);
   send_tpdo(tpdo3_, tpdo3_length_override_);
+}
+
+void VirtualPrlNode::check_csp_target() noexcept {
+  const bool following = csp_following();
+  if (following && !csp_was_following_) csp_reference_ = position_;  // follows from where it stands
+  csp_was_following_ = following;
+  if (!following) return;
+  // A real drive cannot reach a target further than its maximum velocity allows in one
+  // interpolation period: it faults instead of jumping (1 mdeg for the rounding of targets).
+  const double period = static_cast<double>(interpolation_period().count()) * 1e-9;
+  const double reach = static_cast<double>(max_velocity_) * period + 1.0;
+  if (std::abs(csp_target_ - csp_reference_) > reach) {
+    csp_fault_ = CspFault::TargetJump;
+    csp_was_following_ = false;
+    enter_fault(co::emcy_code::kVelocityController);
+    return;
+  }
+  csp_reference_ = csp_target_;
+}
+
+void VirtualPrlNode::check_following_error() noexcept {
+  if (!csp_following() || following_window_ == 0xFFFF'FFFFU) return;
+  if (std::abs(csp_target_ - position_) > static_cast<double>(following_window_)) {
+    following_error_ = true;
+    csp_fault_ = CspFault::FollowingError;
+    csp_was_following_ = false;
+    enter_fault(co::emcy_code::kFollowingError);
+  }
 }
 
 void VirtualPrlNode::send_tpdo(const Pdo& pdo, std::uint8_t length_override) noexcept {
@@ -415,7 +474,10 @@ std::uint32_t VirtualPrlNode::read_object(std::uint16_t index, std::uint8_t sub,
       if (sub0) return u(1, 1);
       if (sub == 1) return u(static_cast<std::uint32_t>(ip_target_), 4);
       return co::sdo_abort::kNoSubindex;
-    case o::kSupportedDriveModes: return sub0 ? u(kSupportedModes, 4) : co::sdo_abort::kNoSubindex;
+    case o::kSupportedDriveModes:
+      return sub0 ? u(kSupportedModes | (csp_supported_ ? kCspModeBit : 0U), 4) : co::sdo_abort::kNoSubindex;
+    case o::kTargetPosition: return sub0 ? u(static_cast<std::uint32_t>(csp_target_), 4) : co::sdo_abort::kNoSubindex;
+    case o::kFollowingErrorWindow: return sub0 ? u(following_window_, 4) : co::sdo_abort::kNoSubindex;
     default: return co::sdo_abort::kNoObject;
   }
 }
@@ -491,7 +553,9 @@ std::uint32_t VirtualPrlNode::write_object(std::uint16_t index, std::uint8_t sub
       return 0;
     case o::kModesOfOperation: {
       const auto m = static_cast<std::int8_t>(value);
-      if (m != 1 && m != 2 && m != 7) return co::sdo_abort::kValueRange;
+      // csp (8) only where 0x6502 says so; a PRL+ refuses it like any mode it lacks.
+      const bool known = m == 1 || m == 2 || m == 7 || (csp_supported_ && m == 8);
+      if (!known) return co::sdo_abort::kValueRange;
       mode_requested_ = m;
       mode_change_at_ = now_ + mode_delay_;  // the module shows the new mode in its own time
       return 0;
@@ -529,6 +593,12 @@ std::uint32_t VirtualPrlNode::write_object(std::uint16_t index, std::uint8_t sub
     case o::kIpDataRecord:
       if (sub != 1) return co::sdo_abort::kReadOnly;
       ip_target_ = static_cast<std::int32_t>(value);
+      return 0;
+    case o::kTargetPosition:
+      csp_target_ = static_cast<std::int32_t>(value);
+      return 0;
+    case o::kFollowingErrorWindow:
+      following_window_ = value;
       return 0;
     default:
       return co::sdo_abort::kReadOnly;

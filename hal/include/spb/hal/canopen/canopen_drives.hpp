@@ -96,7 +96,8 @@ struct CanopenDiagnostics {
   std::uint32_t frames_deferred = 0;   ///< SYNC or heartbeat held back by a full transmit queue
 };
 
-/// Dofs CiA 402 joints on one CAN bus, commanded in velocity (vl or interpolated position).
+/// Dofs CiA 402 joints on one CAN bus, commanded in velocity (vl, or integrated into position
+/// targets in interpolated position or cyclic synchronous position).
 /// update(now) runs the exchange: call it at the control rate (for example 1 kHz); the SYNC
 /// and PDOs go out every exchange_period. Real-time safe; statically allocated.
 template <int Dofs, class Scalar = double>

@@ -37,6 +37,7 @@ enum class JointFault : std::uint8_t {
   NotRemote,         ///< statusword bit 9 (remote) clear: the drive ignores the CAN controlword
   InternalLimit,     ///< statusword bit 11 (internal limit active) while enabled
   NmtState,          ///< the node's heartbeats report it is no longer operational
+  FollowingError,    ///< csp: statusword bit 13 (following error) while enabled
 };
 
 /// Short name of a fault cause (never null).
@@ -83,6 +84,9 @@ struct JointConfig {
   /// default 1/6000), the scaling under which a vl target is milli-degrees/s. Written in vl.
   std::int32_t vl_factor_numerator = 1;
   std::int32_t vl_factor_denominator = 6000;
+  /// 0x6065: following error window (milli-degrees), written and read back in csp when > 0;
+  /// 0 leaves the drive's own value.
+  std::uint32_t following_error_window_mdeg = 0;
   /// 0x6061 after writing 0x6060 is re-read every mode_poll_period until mode_timeout (a
   /// module may take its time; ros_canopen polls every 20 ms for up to 5 s).
   std::chrono::milliseconds mode_poll_period{20};
@@ -127,9 +131,11 @@ struct SdoStep {
 /// The configuration sequence for a node: device type, supported modes and identity
 /// (0x1018, vendor checked when configured), software limits 0x607D against the required
 /// range, Schunk's extended status 0x2050 where it exists, heartbeats, 0x200E, the
-/// interpolation period 0x60C2 and sub-mode 0x60C0 (ip) or the dimension factor 0x604C (vl)
-/// with read-back, the CiA 301 PDO mapping sequence (disable, count 0, entries, count,
-/// transmission type, enable) with read-back for RPDO1, TPDO1 and TPDO3, mode selection
+/// interpolation period 0x60C2 and sub-mode 0x60C0 (ip), the dimension factor 0x604C (vl) or
+/// the following error window 0x6065 (csp, when configured) with read-back, the CiA 301 PDO
+/// mapping sequence (disable, count 0, entries, count, transmission type, enable) with
+/// read-back for RPDO1 (controlword, then 0x6042 and 0x60C1:1 in vl and ip, 0x607A in csp),
+/// TPDO1 and TPDO3, mode selection
 /// confirmed by 0x6061, and a final Shutdown controlword. Returns the number of steps written.
 inline constexpr std::size_t kMaxConfigSteps = 80;
 std::size_t build_config_sequence(const JointConfig& config, std::array<SdoStep, kMaxConfigSteps>& steps) noexcept;
@@ -176,7 +182,8 @@ class CanopenJoint {
   void sync_sent() noexcept { awaiting_tpdo_ = nmt_started_; }
 
   /// Velocity setpoint: the vl target (milli-degrees/s, already clamped) and, for
-  /// interpolated position, the unclamped velocity (milli-degrees/s) integrated each cycle.
+  /// interpolated position and csp, the unclamped velocity (milli-degrees/s) integrated each
+  /// cycle into the position target.
   void set_velocity(std::int16_t vl_target, double mdeg_per_s) noexcept {
     vl_target_ = vl_target;
     ip_velocity_ = mdeg_per_s;
@@ -198,7 +205,7 @@ class CanopenJoint {
   [[nodiscard]] std::int8_t mode_display() const noexcept { return mode_display_; }
   /// Last controlword sent.
   [[nodiscard]] std::uint16_t controlword() const noexcept { return last_cw_; }
-  /// Last interpolated-position target sent (milli-degrees).
+  /// Last position target sent, 0x60C1:1 in ip or 0x607A in csp (milli-degrees).
   [[nodiscard]] std::int32_t ip_target() const noexcept { return ip_target_; }
   /// True when both TPDOs arrived in the last exchange cycle.
   [[nodiscard]] bool fresh() const noexcept { return fresh_; }

@@ -37,6 +37,11 @@ inline constexpr std::uint16_t kTargetReached = 1U << 10;
 inline constexpr std::uint16_t kInternalLimit = 1U << 11;
 /// Bit 12 in interpolated position mode: "ip mode active" (CiA 402 / IEC 61800-7-201).
 inline constexpr std::uint16_t kIpModeActive = 1U << 12;
+/// Bit 12 in cyclic synchronous position mode: "drive follows the command value" (0 = the
+/// target position 0x607A is ignored); bit 13 there: "following error" (CiA 402 /
+/// IEC 61800-7-201 csp statusword; as CERN's CiA 402 drivers and Maxon's EPOS4 decode it).
+inline constexpr std::uint16_t kCspFollowsTarget = 1U << 12;
+inline constexpr std::uint16_t kCspFollowingError = 1U << 13;
 }  // namespace statusword
 
 /// Controlword (0x6040) commands and bits.
@@ -74,33 +79,57 @@ Cia402State apply_controlword(Cia402State s, std::uint16_t cw, std::uint16_t pre
 /// that every other call produces a rising edge of bit 7.
 std::uint16_t controlword_toward_enabled(Cia402State s, std::uint16_t previous) noexcept;
 
-/// Modes of operation (0x6060 / 0x6061) the PRL+ supports (0x6502 = 0x43).
+/// Modes of operation (0x6060 / 0x6061): the PRL+'s (0x6502 = 0x43) and csp.
 enum class OperationMode : std::int8_t {
   ProfilePosition = 1,
   Velocity = 2,               ///< "vl": target 0x6042 INT16
   InterpolatedPosition = 7,   ///< "ip": target 0x60C1 sub 1 INT32
+  /// "csp": target position 0x607A INT32 in the RPDO each SYNC, each reached over the
+  /// interpolation period 0x60C2; no mode bits in the controlword (CiA 402 mode 8).
+  CyclicSyncPosition = 8,
 };
 
 /// The operation-mode-specific controlword bits (4-6) that make a drive in Operation Enabled
 /// follow its set-points in mode `m`: 0x10 in ip, 0x70 in vl, none in pp (bit 4 there is
-/// "new set-point", a handshake this master does not use).
+/// "new set-point", a handshake this master does not use) and none in csp (bits 4-6 are
+/// reserved there: the drive follows 0x607A in Operation Enabled).
 constexpr std::uint16_t mode_controlword_bits(OperationMode m) noexcept {
   switch (m) {
     case OperationMode::ProfilePosition: return 0;
     case OperationMode::Velocity: return controlword::kVlRampBits;
     case OperationMode::InterpolatedPosition: return controlword::kEnableIpMode;
+    case OperationMode::CyclicSyncPosition: return 0;
   }
   return 0;
 }
 
-/// Supported-drive-modes bit (0x6502) of a mode.
+/// Supported-drive-modes bit (0x6502) of a mode: bit mode - 1 (CiA 402: bit 0 pp, 1 vl,
+/// 6 ip, 7 csp).
 constexpr std::uint32_t supported_mode_bit(OperationMode m) noexcept {
   switch (m) {
     case OperationMode::ProfilePosition: return 1U << 0;
     case OperationMode::Velocity: return 1U << 1;
     case OperationMode::InterpolatedPosition: return 1U << 6;
+    case OperationMode::CyclicSyncPosition: return 1U << 7;
   }
   return 0;
+}
+
+/// True for the modes whose set-point is a position the master integrates from the commanded
+/// velocity each exchange (ip and csp).
+constexpr bool is_position_mode(OperationMode m) noexcept {
+  return m == OperationMode::InterpolatedPosition || m == OperationMode::CyclicSyncPosition;
+}
+
+/// Short name of a mode ("pp", "vl", "ip", "csp"; never null).
+constexpr const char* mode_name(OperationMode m) noexcept {
+  switch (m) {
+    case OperationMode::ProfilePosition: return "pp";
+    case OperationMode::Velocity: return "vl";
+    case OperationMode::InterpolatedPosition: return "ip";
+    case OperationMode::CyclicSyncPosition: return "csp";
+  }
+  return "?";
 }
 
 }  // namespace spb::hal::canopen

@@ -41,6 +41,8 @@ inline constexpr std::uint16_t kPdoLength = 0x8210;
 inline constexpr std::uint16_t kRpdoTimeout = 0x8250;
 inline constexpr std::uint16_t kSyncController = 0x8700;  ///< CiA 402 "sync controller", no timeout
 inline constexpr std::uint16_t kPositionLimit = 0x8612;
+inline constexpr std::uint16_t kFollowingError = 0x8611;     ///< CiA 402 "following error"
+inline constexpr std::uint16_t kVelocityController = 0x8400; ///< CiA 402 "velocity speed controller"
 }  // namespace emcy_code
 
 }  // namespace spb::hal::canopen

@@ -64,6 +64,10 @@ inline constexpr std::uint16_t kModesOfOperation = 0x6060;
 inline constexpr std::uint16_t kModesOfOperationDisplay = 0x6061;
 inline constexpr std::uint16_t kPositionActual = 0x6064;
 inline constexpr std::uint16_t kVelocityActual = 0x606C;
+/// Target position (INTEGER32): the csp set-point, mapped into the RPDO.
+inline constexpr std::uint16_t kTargetPosition = 0x607A;
+/// Following error window (UNSIGNED32, position units): beyond it statusword bit 13.
+inline constexpr std::uint16_t kFollowingErrorWindow = 0x6065;
 inline constexpr std::uint16_t kSoftwarePositionLimit = 0x607D;
 inline constexpr std::uint16_t kIpSubModeSelect = 0x60C0;  ///< INTEGER16, 0 = linear interpolation
 inline constexpr std::uint16_t kIpDataRecord = 0x60C1;

@@ -2,7 +2,7 @@
 // A virtual arm of Schunk PRL+-like CiA 402 drives on a hal::CanBus, for testing the CANopen
 // master without hardware: boot-up, heartbeat producer and consumer, an SDO server for the
 // objects the master uses, PDO mapping with CiA 301 rules, the power state machine, vl and
-// interpolated-position modes, position limits, the 0x200E set-point timeout, and motion
+// interpolated-position modes (and cyclic synchronous position when configured), position limits, the 0x200E set-point timeout, and motion
 // integrated at each SYNC. As strict as CiA 402 and Schunk's DCF: no motion in ip without
 // controlword bit 4 (statusword bit 12 reports it), none in vl without bits 4-6; each ip
 // set-point is interpolated over the drive's own 0x60C2 period, so a period other than the
@@ -29,6 +29,18 @@ struct VirtualPrlConfig {
   /// Power on with what another tool left (ipa's LWA4D setup: 0x604C = 1/24000, 4x the
   /// shipped scaling; 0x60C2 = 10 ms, cob_robots PR #255; 0x200E = 100) instead of the DCF's.
   bool left_over = false;
+  /// Support cyclic synchronous position (0x6502 bit 7, 0x6060 = 8 accepted, 0x607A mappable
+  /// into RPDO1); without it the node refuses csp as the PRL+ does (0x6502 = 0x43).
+  bool csp = false;
+  /// 0x6065 following error window at power-on, milli-degrees (0xFFFFFFFF: monitoring off).
+  std::uint32_t following_error_window_mdeg = 2000;
+};
+
+/// Why a node in csp faulted on its targets.
+enum class CspFault : std::uint8_t {
+  None,
+  FollowingError,  ///< |target - actual| beyond 0x6065 after a SYNC (EMCY 0x8611, statusword bit 13)
+  TargetJump,      ///< a target further from the last one than max velocity x 0x60C2 (EMCY 0x8400)
 };
 
 /// One PRL+-like drive. Driven by VirtualPrlArm.
@@ -37,6 +49,7 @@ class VirtualPrlNode {
   static constexpr int kMaxMapped = 8;
   static constexpr std::uint32_t kDeviceType = 0x0002'0192U;  ///< CiA 402 servo drive
   static constexpr std::uint32_t kSupportedModes = 0x43U;      ///< pp, vl, ip
+  static constexpr std::uint32_t kCspModeBit = 0x80U;          ///< 0x6502 bit 7 when configured
 
   VirtualPrlNode() = default;
   VirtualPrlNode(const VirtualPrlNode&) = delete;
@@ -93,6 +106,11 @@ class VirtualPrlNode {
   [[nodiscard]] bool master_heartbeat_lost() const noexcept { return master_lost_; }
   /// Number of sync-timeout quick stops.
   [[nodiscard]] int sync_timeouts() const noexcept { return sync_timeouts_; }
+  /// csp: the last target position 0x607A received, the following error window 0x6065, and
+  /// why the node faulted on its targets (None when it did not).
+  [[nodiscard]] std::int32_t target_position() const noexcept { return csp_target_; }
+  [[nodiscard]] std::uint32_t following_error_window() const noexcept { return following_window_; }
+  [[nodiscard]] CspFault csp_fault() const noexcept { return csp_fault_; }
   /// Number of fault resets refused because no NMT start came after the fault (PRL+ quirk).
   [[nodiscard]] int refused_fault_resets() const noexcept { return refused_fault_resets_; }
 
@@ -113,6 +131,10 @@ class VirtualPrlNode {
   void on_sdo(const hal::CanFrame& f) noexcept;
   void send_tpdo(const Pdo& pdo, std::uint8_t length_override) noexcept;
   void step_motion(double dt) noexcept;
+  [[nodiscard]] bool csp_following() const noexcept;
+  void check_csp_target() noexcept;
+  void check_following_error() noexcept;
+  [[nodiscard]] bool rpdo_mappable(std::uint32_t entry) const noexcept;
   std::uint32_t read_object(std::uint16_t index, std::uint8_t sub, std::uint32_t& value, std::uint8_t& size) const noexcept;
   std::uint32_t write_object(std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint8_t size) noexcept;
   std::uint32_t write_pdo(Pdo& pdo, bool receive, std::uint8_t sub, std::uint32_t value, bool mapping) noexcept;
@@ -141,6 +163,14 @@ class VirtualPrlNode {
   std::int32_t vl_denominator_ = 6000;
   std::int16_t vl_target_ = 0;
   std::int32_t ip_target_ = 0;
+  bool csp_supported_ = false;
+  std::int32_t csp_target_ = 0;
+  double csp_reference_ = 0.0;  // the last target followed (the position when following began)
+  bool csp_was_following_ = false;
+  bool following_error_ = false;
+  std::uint32_t following_window_ = 2000;
+  std::uint32_t default_following_window_ = 2000;
+  CspFault csp_fault_ = CspFault::None;
   double position_ = 0.0;
   double velocity_ = 0.0;
   bool at_limit_ = false;
