@@ -10,3 +10,4 @@ foreach(port spb_port_sim spb_port_linux)
 endforeach()
 spb_warnings(spb)
 install(TARGETS spb RUNTIME DESTINATION bin)
+install(FILES ${PROJECT_SOURCE_DIR}/config/prl_plus.dcf DESTINATION share/spb)  # spb run --drive-config

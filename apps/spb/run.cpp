@@ -28,6 +28,7 @@
 #include "spb/atomic_output_file.hpp"
 #include "spb/commands.hpp"
 #include "spb/cyclic_executive.hpp"
+#include "spb/drive_config_file.hpp"
 #include "spb/hal/joint_drives.hpp"
 #include "spb/joint_move_cycle.hpp"
 #include "spb/lwa4d.hpp"
@@ -57,6 +58,7 @@ using MoveCycle = JointMoveCycle<kLwa4dDofs, double>;
 
 constexpr const char* kRunHelp = R"(usage: spb run (WAYPOINTS.csv | --task NAME) --drives sim [OPTIONS]
        spb run (WAYPOINTS.csv | --task NAME) --drives canopen --iface IFACE [--mode ip|vl|csp]
+               [--drive-config FILE]
                [--first-node ID] [--exchange-ms N] [--stale-exchanges N] [OPTIONS]
        spb run (WAYPOINTS.csv | --task NAME) --print-start
 OPTIONS: [--duration S] [--speed F] [--late-cycles N] [--rt] [--require-rt] [--cpu N]
@@ -74,7 +76,11 @@ one cycle per millisecond on CLOCK_MONOTONIC, against the joint drives named by 
             joint velocity limits are capped there; --mode csp: cyclic synchronous position,
             the command integrated into 0x607A targets, for drives that support it (0x6502
             bit 7; a PRL+ does not, and the start-up then fails naming the joint and
-            0x6502). The SYNC and PDO exchange runs every
+            0x6502). --drive-config FILE: the start-up objects and PDO mappings from a
+            device configuration file (a CiA 306 DCF subset; config/prl_plus.dcf, installed
+            in share/spb, holds the built-in values used without it), its 0x6060 the mode
+            and its 0x60C2 equal to --exchange-ms; a bad file is refused as FILE:LINE: why.
+            The SYNC and PDO exchange runs every
             --exchange-ms N ms (default 4; a period whose worst-case bus load at 1 Mbit/s is
             over 80 % is refused); a joint whose TPDOs are missing for --stale-exchanges N
             exchanges in a row (default 5) faults the group. Before the loop starts, every
@@ -177,6 +183,8 @@ bool cpu_allowed(int cpu) {
 
 // Returns -1 to continue, or the exit status.
 int parse_options(int argc, char** argv, RunOptions& opt) {
+  std::string drive_config_path;
+  bool mode_given = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const bool has_value = i + 1 < argc;
@@ -208,7 +216,10 @@ int parse_options(int argc, char** argv, RunOptions& opt) {
         return usage_error("--first-node needs a node id from 1 to 121, got", argv[i]);
       }
       opt.drives.first_node = static_cast<int>(number);
+    } else if (a == "--drive-config" && has_value) {
+      drive_config_path = argv[++i];
     } else if (a == "--mode" && has_value) {
+      mode_given = true;
       const std::string mode = argv[++i];
       if (mode != "ip" && mode != "vl" && mode != "csp") return usage_error("--mode needs ip, vl or csp, got", argv[i]);
       opt.drives.mode = mode == "vl"    ? hal::canopen::OperationMode::Velocity
@@ -291,6 +302,32 @@ int parse_options(int argc, char** argv, RunOptions& opt) {
     std::fprintf(stderr, drives == "canopen" ? "spb run: --drives canopen needs --iface IFACE (e.g. can0, vcan0)\n"
                                              : "spb run: --iface applies to --drives canopen only\n");
     return 2;
+  }
+  if (!drive_config_path.empty()) {
+    if (drives != "canopen") {
+      std::fprintf(stderr, "spb run: --drive-config applies to --drives canopen only\n");
+      return 2;
+    }
+    std::string error;
+    if (!load_drive_config(drive_config_path, opt.drives.drive_config, error)) {
+      std::fprintf(stderr, "spb run: %s\n", error.c_str());
+      return 2;
+    }
+    const hal::canopen::DriveConfigFile& dc = opt.drives.drive_config;
+    if (mode_given && dc.mode != opt.drives.mode) {
+      std::fprintf(stderr, "spb run: --mode %s but %s selects %s (0x6060); give one of them\n",
+                   hal::canopen::mode_name(opt.drives.mode), drive_config_path.c_str(), hal::canopen::mode_name(dc.mode));
+      return 2;
+    }
+    if (dc.interpolation_period_ms != 0 && dc.interpolation_period_ms != opt.drives.exchange_ms) {
+      std::fprintf(stderr, "spb run: %s sets 0x60C2 to %u ms but the exchange period (--exchange-ms) is %d ms: the "
+                   "drives interpolate each set-point over the SYNC period\n", drive_config_path.c_str(),
+                   static_cast<unsigned>(dc.interpolation_period_ms), opt.drives.exchange_ms);
+      return 2;
+    }
+    opt.drives.mode = dc.mode;
+    opt.drives.has_drive_config = true;
+    opt.drives.drive_config_path = drive_config_path;
   }
   return -1;
 }

@@ -89,6 +89,9 @@ co::CanopenConfig<kLwa4dDofs> run_canopen_config(const RunDriveOptions& options)
         static_cast<std::int32_t>(std::floor(model.lower(i) * co::kMilliDegreesPerRadian<double>)),
         static_cast<std::int32_t>(std::ceil(model.upper(i) * co::kMilliDegreesPerRadian<double>))};
   }
+  // A configuration file replaces the built-in mode, 0x200E, 0x604C, 0x6065, PDO mappings
+  // and extra objects (its 0x60C2 has been checked against the exchange period).
+  if (options.has_drive_config) co::apply_drive_config(options.drive_config, c.joint);
   c.joint.stale_limit = static_cast<std::uint8_t>(options.stale_exchanges);
   c.joint.enable_timeout_cycles = static_cast<std::uint16_t>(2000 / options.exchange_ms);
   return c;
@@ -179,6 +182,8 @@ int RunDrives::open_canopen(const RunDriveOptions& options, hal::Clock& clock) {
                        static_cast<unsigned>(canopen_->joint(i).identity().revision));
   }
   description_ = text;
+  description_ += options.has_drive_config ? "; start-up objects and PDO mappings from " : "; built-in start-up objects";
+  if (options.has_drive_config) description_ += options.drive_config_path;
   return -1;
 }
 

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "spb/hal/canopen/canopen_drives.hpp"
+#include "spb/hal/canopen/drive_config.hpp"
 #include "spb/hal/clock.hpp"
 #include "spb/hal/joint_drives.hpp"
 #include "spb/port/linux/socket_can_bus.hpp"
@@ -32,6 +33,11 @@ struct RunDriveOptions {
   /// synchronous position "csp" (0x607A, INT32 milli-degrees, for drives that have it)
   hal::canopen::OperationMode mode = hal::canopen::OperationMode::InterpolatedPosition;
   double enable_timeout = 10.0;  ///< canopen: s allowed from start-up to Operation Enabled
+  /// canopen: the start-up objects and PDO mappings of --drive-config FILE (when has_drive_config);
+  /// otherwise the built-in values, which config/prl_plus.dcf repeats.
+  bool has_drive_config = false;
+  std::string drive_config_path;
+  hal::canopen::DriveConfigFile drive_config{};
 };
 
 /// The CANopen group settings spb run uses for the LWA4 (node ids, exchange period, and

@@ -22,6 +22,7 @@
 #include <string_view>
 
 #include "spb/commands.hpp"
+#include "spb/drive_config_file.hpp"
 #include "spb/port/linux/rt_setup.hpp"
 #include "spb/port/linux/socket_can_bus.hpp"
 #include "spb/port/sim/virtual_prl_arm.hpp"
@@ -38,7 +39,7 @@ constexpr const char* kUsage =
     "usage: spb virtual-arm --iface IFACE [--nodes N] [--first-node ID] [--duration S]\n"
     "                       [--initial-deg A,B,...] [--fault-clock start|enabled] [--rt]\n"
     "                       [--mode-delay-ms MS] [--left-over] [--csp]\n"
-    "                       [--following-error-window MDEG] [FAULT...]\n"
+    "                       [--following-error-window MDEG] [--drive-config FILE] [FAULT...]\n"
     "Simulates PRL+-like CiA 402 drives (node ids ID..ID+N-1, default 3..9) on IFACE.\n"
     "--mode-delay-ms: time from writing 0x6060 until 0x6061 shows the mode (default 30).\n"
     "--left-over: power on with what another tool left (0x604C = 1/24000, 0x60C2 = 10 ms,\n"
@@ -49,6 +50,9 @@ constexpr const char* kUsage =
     "its maximum velocity allows in one 0x60C2 period (EMCY 8400) or on a following error\n"
     "beyond 0x6065 (EMCY 8611, statusword bit 13).\n"
     "--following-error-window: 0x6065 at power-on in milli-degrees (default 2000).\n"
+    "--drive-config FILE: the drive configuration spb run is given (config/prl_plus.dcf's\n"
+    "format); a file selecting csp (0x6060 = 8) makes the drives support it, its 0x6065 is\n"
+    "their power-on window; a bad file is refused as FILE:LINE: why.\n"
     "--initial-deg sets the joints' starting positions in degrees (default all 0).\n"
     "--rt locks memory and runs SCHED_FIFO priority 70 (below spb run --rt), as drive firmware\n"
     "would not be starved by the host; a failed step is reported and the arm runs anyway.\n"
@@ -236,6 +240,17 @@ int virtual_arm_main(int argc, char** argv) {
       double ms = 0.0;
       if (!parse_decimal_in(v, 0.0, 10000.0, ms)) return bad("expected 0..10000 ms");
       config.mode_delay = std::chrono::duration_cast<hal::Nanoseconds>(std::chrono::duration<double, std::milli>(ms));
+      continue;
+    }
+    if (std::strcmp(a, "--drive-config") == 0) {
+      hal::canopen::DriveConfigFile file;
+      std::string error;
+      if (!load_drive_config(v, file, error)) {
+        std::fprintf(stderr, "spb virtual-arm: %s\n", error.c_str());
+        return 2;
+      }
+      if (file.mode == hal::canopen::OperationMode::CyclicSyncPosition) config.csp = true;
+      if (file.following_error_window_mdeg != 0) config.following_error_window_mdeg = file.following_error_window_mdeg;
       continue;
     }
     if (std::strcmp(a, "--following-error-window") == 0) {

@@ -1,6 +1,7 @@
 #include "spb/hal/canopen/canopen_joint.hpp"
 
 #include <cmath>
+#include <initializer_list>
 #include <limits>
 
 #include "spb/hal/canopen/nmt.hpp"
@@ -12,17 +13,31 @@ namespace {
 
 constexpr std::uint8_t kTpdo1Bit = 1U << 0;
 constexpr std::uint8_t kTpdo3Bit = 1U << 1;
-constexpr std::uint8_t kTpdo1Length = 3;  // 0x6041 (2) + 0x6061 (1)
-constexpr std::uint8_t kTpdo3Length = 8;  // 0x6064 (4) + 0x606C (4)
 constexpr std::uint8_t kNmtMismatchLimit = 2;  // heartbeats in a row, so one in flight at NMT start is no fault
 
 struct Mapping {
   std::uint16_t communication;
   std::uint16_t mapping_index;
   std::uint32_t cob_id;
-  std::uint8_t count;
-  std::uint32_t entries[3];
+  PdoMap map;
 };
+
+PdoMap map_of(std::initializer_list<std::uint32_t> entries) noexcept {
+  PdoMap m;
+  for (std::uint32_t e : entries) m.entries[m.count++] = e;
+  return m;
+}
+
+constexpr std::uint32_t entry_object(std::uint32_t e) noexcept { return e >> 8; }  // index << 8 | sub
+constexpr std::uint32_t object_key(std::uint16_t index, std::uint8_t sub) noexcept {
+  return (static_cast<std::uint32_t>(index) << 8) | sub;
+}
+
+std::uint32_t map_bits(const PdoMap& m) noexcept {
+  std::uint32_t bits = 0;
+  for (std::uint8_t i = 0; i < m.count && i < PdoMap::kMaxEntries; ++i) bits += m.entries[i] & 0xFFU;
+  return bits;
+}
 
 class StepWriter {
  public:
@@ -47,19 +62,24 @@ class StepWriter {
   void pdo(const Mapping& m) noexcept {
     write(m.communication, 1, 4, kPdoInvalid | m.cob_id);
     write(m.mapping_index, 0, 1, 0);
-    for (std::uint8_t i = 0; i < m.count; ++i) write(m.mapping_index, static_cast<std::uint8_t>(i + 1), 4, m.entries[i]);
-    write(m.mapping_index, 0, 1, m.count);
+    for (std::uint8_t i = 0; i < m.map.count; ++i) {
+      write(m.mapping_index, static_cast<std::uint8_t>(i + 1), 4, m.map.entries[i]);
+    }
+    write(m.mapping_index, 0, 1, m.map.count);
     write(m.communication, 2, 1, 1);  // transmission type 1: every SYNC
     write(m.communication, 1, 4, m.cob_id);
-    expect(m.mapping_index, 0, m.count, 0xFF);
-    for (std::uint8_t i = 0; i < m.count; ++i) expect(m.mapping_index, static_cast<std::uint8_t>(i + 1), m.entries[i]);
+    expect(m.mapping_index, 0, m.map.count, 0xFF);
+    for (std::uint8_t i = 0; i < m.map.count; ++i) {
+      expect(m.mapping_index, static_cast<std::uint8_t>(i + 1), m.map.entries[i]);
+    }
     expect(m.communication, 1, m.cob_id, ~kPdoNoRtr);
   }
   [[nodiscard]] std::size_t count() const noexcept { return n_; }
 
  private:
   void add(const SdoStep& s) noexcept {
-    if (n_ < steps_.size()) steps_[n_++] = s;
+    if (n_ < steps_.size()) steps_[n_] = s;
+    ++n_;  // counted beyond the capacity, so that the caller sees the overflow
   }
   std::array<SdoStep, kMaxConfigSteps>& steps_;
   std::size_t n_ = 0;
@@ -106,6 +126,92 @@ const char* to_string(JointPhase p) noexcept {
   return "unknown";
 }
 
+PdoMap effective_rpdo1(const JointConfig& c) noexcept {
+  if (c.rpdo1.count != 0) return c.rpdo1;
+  // csp: the controlword and the target position 0x607A, one set-point per SYNC (CiA 402).
+  if (c.mode == OperationMode::CyclicSyncPosition) {
+    return map_of({pdo_mapping_entry(object::kControlword, 0, 16), pdo_mapping_entry(object::kTargetPosition, 0, 32)});
+  }
+  return map_of({pdo_mapping_entry(object::kControlword, 0, 16), pdo_mapping_entry(object::kVlTargetVelocity, 0, 16),
+                 pdo_mapping_entry(object::kIpDataRecord, 1, 32)});
+}
+
+PdoMap effective_tpdo1(const JointConfig& c) noexcept {
+  if (c.tpdo1.count != 0) return c.tpdo1;
+  return map_of({pdo_mapping_entry(object::kStatusword, 0, 16), pdo_mapping_entry(object::kModesOfOperationDisplay, 0, 8)});
+}
+
+PdoMap effective_tpdo3(const JointConfig& c) noexcept {
+  if (c.tpdo3.count != 0) return c.tpdo3;
+  return map_of({pdo_mapping_entry(object::kPositionActual, 0, 32), pdo_mapping_entry(object::kVelocityActual, 0, 32)});
+}
+
+Result<PdoLayout> pdo_layout(const JointConfig& c) noexcept {
+  PdoLayout l;
+  const PdoMap rpdo = effective_rpdo1(c);
+  const PdoMap tpdo1 = effective_tpdo1(c);
+  const PdoMap tpdo3 = effective_tpdo3(c);
+  if (rpdo.count > PdoMap::kMaxEntries || tpdo1.count > PdoMap::kMaxEntries || tpdo3.count > PdoMap::kMaxEntries ||
+      map_bits(rpdo) > 64 || map_bits(tpdo1) > 64 || map_bits(tpdo3) > 64) {
+    return Error::InvalidArgument;
+  }
+  const std::uint32_t target = c.mode == OperationMode::CyclicSyncPosition ? object_key(object::kTargetPosition, 0)
+                                                                         : object_key(object::kIpDataRecord, 1);
+  std::uint32_t offset = 0;
+  for (std::uint8_t i = 0; i < rpdo.count; ++i) {
+    const std::uint32_t e = rpdo.entries[i];
+    const std::uint32_t bits = e & 0xFFU;
+    if (bits % 8 != 0) return Error::InvalidArgument;
+    std::int8_t* slot = nullptr;
+    std::uint32_t want = 0;
+    if (entry_object(e) == object_key(object::kControlword, 0)) {
+      slot = &l.controlword;
+      want = 16;
+    } else if (entry_object(e) == object_key(object::kVlTargetVelocity, 0) && c.mode != OperationMode::CyclicSyncPosition) {
+      slot = &l.vl_target;
+      want = 16;
+    } else if (entry_object(e) == target) {
+      slot = &l.position_target;
+      want = 32;
+    }
+    if (slot == nullptr || *slot >= 0 || bits != want) return Error::InvalidArgument;  // no value, twice, or wrong size
+    *slot = static_cast<std::int8_t>(offset / 8);
+    offset += bits;
+  }
+  l.rpdo_length = static_cast<std::uint8_t>(offset / 8);
+  const bool needs_target = c.mode == OperationMode::InterpolatedPosition || c.mode == OperationMode::CyclicSyncPosition;
+  if (l.controlword < 0 || (c.mode == OperationMode::Velocity && l.vl_target < 0) || (needs_target && l.position_target < 0)) {
+    return Error::InvalidArgument;
+  }
+  for (int which = 0; which < 2; ++which) {
+    const PdoMap& m = which == 0 ? tpdo1 : tpdo3;
+    if (m.count == 0) return Error::InvalidArgument;
+    offset = 0;
+    for (std::uint8_t i = 0; i < m.count; ++i) {
+      const std::uint32_t e = m.entries[i];
+      const std::uint32_t bits = e & 0xFFU;
+      if (bits % 8 != 0) return Error::InvalidArgument;
+      std::int8_t* slot = nullptr;
+      std::uint32_t want = 0;
+      switch (entry_object(e)) {
+        case object_key(object::kStatusword, 0): slot = &l.statusword; want = 16; break;
+        case object_key(object::kModesOfOperationDisplay, 0): slot = &l.mode_display; want = 8; break;
+        case object_key(object::kPositionActual, 0): slot = &l.position; want = 32; break;
+        case object_key(object::kVelocityActual, 0): slot = &l.velocity; want = 32; break;
+        default: break;  // another object: its bytes are skipped
+      }
+      if (slot != nullptr) {
+        if (*slot >= 0 || bits != want) return Error::InvalidArgument;
+        *slot = static_cast<std::int8_t>(offset / 8 + (which == 0 ? 0U : 8U));
+      }
+      offset += bits;
+    }
+    (which == 0 ? l.tpdo1_length : l.tpdo3_length) = static_cast<std::uint8_t>(offset / 8);
+  }
+  if (l.statusword < 0 || l.mode_display < 0 || l.position < 0 || l.velocity < 0) return Error::InvalidArgument;
+  return l;
+}
+
 std::size_t build_config_sequence(const JointConfig& c, std::array<SdoStep, kMaxConfigSteps>& steps) noexcept {
   StepWriter w(steps);
   const std::uint8_t id = c.node_id;
@@ -146,22 +252,13 @@ std::size_t build_config_sequence(const JointConfig& c, std::array<SdoStep, kMax
   } else if (c.mode == OperationMode::CyclicSyncPosition && c.following_error_window_mdeg > 0) {
     w.write_checked(object::kFollowingErrorWindow, 0, 4, c.following_error_window_mdeg);
   }
-  if (c.mode == OperationMode::CyclicSyncPosition) {
-    // csp: the controlword and the target position 0x607A, one set-point per SYNC (CiA 402).
-    w.pdo({object::kRpdo1Communication, object::kRpdo1Mapping, kRpdo1Base + id, 2,
-           {pdo_mapping_entry(object::kControlword, 0, 16), pdo_mapping_entry(object::kTargetPosition, 0, 32), 0}});
-  } else {
-    w.pdo({object::kRpdo1Communication, object::kRpdo1Mapping, kRpdo1Base + id, 3,
-           {pdo_mapping_entry(object::kControlword, 0, 16),
-            pdo_mapping_entry(object::kVlTargetVelocity, 0, 16),
-            pdo_mapping_entry(object::kIpDataRecord, 1, 32)}});
+  for (std::uint8_t i = 0; i < c.extra_write_count && i < JointConfig::kMaxExtraWrites; ++i) {
+    const SdoWrite& x = c.extra_writes[i];
+    w.write_checked(x.index, x.sub, x.size, x.value);
   }
-  w.pdo({object::kTpdo1Communication, object::kTpdo1Mapping, kTpdo1Base + id, 2,
-         {pdo_mapping_entry(object::kStatusword, 0, 16),
-          pdo_mapping_entry(object::kModesOfOperationDisplay, 0, 8), 0}});
-  w.pdo({object::kTpdo3Communication, object::kTpdo3Mapping, kTpdo3Base + id, 2,
-         {pdo_mapping_entry(object::kPositionActual, 0, 32),
-          pdo_mapping_entry(object::kVelocityActual, 0, 32), 0}});
+  w.pdo({object::kRpdo1Communication, object::kRpdo1Mapping, kRpdo1Base + id, effective_rpdo1(c)});
+  w.pdo({object::kTpdo1Communication, object::kTpdo1Mapping, kTpdo1Base + id, effective_tpdo1(c)});
+  w.pdo({object::kTpdo3Communication, object::kTpdo3Mapping, kTpdo3Base + id, effective_tpdo3(c)});
   const auto mode = static_cast<std::uint8_t>(c.mode);
   w.write(object::kModesOfOperation, 0, 1, mode);
   w.expect(object::kModesOfOperationDisplay, 0, mode, 0xFF);
@@ -177,13 +274,22 @@ Status CanopenJoint::bind(CanBus& bus, const JointConfig& config) noexcept {
       (config.node_heartbeat.count() > 0 && config.node_heartbeat_timeout <= config.node_heartbeat) ||
       config.enable_timeout_cycles == 0 || config.sync_timeout_factor == 0 || config.interpolation_period_ms == 0 ||
       config.vl_factor_numerator <= 0 || config.vl_factor_denominator <= 0 || config.mode_poll_period.count() <= 0 ||
-      config.mode_timeout < config.mode_poll_period || supported_mode_bit(config.mode) == 0) {
+      config.mode_timeout < config.mode_poll_period || supported_mode_bit(config.mode) == 0 ||
+      config.extra_write_count > JointConfig::kMaxExtraWrites) {
     return Error::InvalidArgument;
   }
+  for (std::uint8_t i = 0; i < config.extra_write_count; ++i) {
+    const std::uint8_t size = config.extra_writes[i].size;
+    if (size != 1 && size != 2 && size != 4) return Error::InvalidArgument;
+  }
+  const Result<PdoLayout> layout = pdo_layout(config);
+  if (!layout.ok()) return layout.status();
+  if (build_config_sequence(config, steps_) > kMaxConfigSteps) return Error::CapacityExceeded;
   const Status s = sdo_.bind(bus, config.node_id, config.sdo_timeout);
   if (!s.ok()) return s;
   bus_ = &bus;
   config_ = config;
+  layout_ = layout.value();
   heartbeat_.set_timeout(config.node_heartbeat.count() > 0 ? Nanoseconds{config.node_heartbeat_timeout} : Nanoseconds{0});
   step_count_ = build_config_sequence(config_, steps_);
   phase_ = JointPhase::Idle;
@@ -327,27 +433,39 @@ bool CanopenJoint::handle(const CanFrame& f, Nanoseconds now) noexcept {
 
 void CanopenJoint::on_tpdo1(const CanFrame& f) noexcept {
   if (!nmt_started_) return;
-  if (f.len != kTpdo1Length || !is_classic_data(f)) {
+  if (f.len != layout_.tpdo1_length || !is_classic_data(f)) {
     fault(JointFault::PdoLength, emcy_code::kPdoLength);
     return;
   }
-  statusword_ = get_u16(&f.data[0]);
-  mode_display_ = static_cast<std::int8_t>(f.data[2]);
-  have_statusword_ = true;
+  take_tpdo_values(f, 0);
   received_ |= kTpdo1Bit;
 }
 
 void CanopenJoint::on_tpdo3(const CanFrame& f, Nanoseconds now) noexcept {
   if (!nmt_started_) return;
-  if (f.len != kTpdo3Length || !is_classic_data(f)) {
+  if (f.len != layout_.tpdo3_length || !is_classic_data(f)) {
     fault(JointFault::PdoLength, emcy_code::kPdoLength);
     return;
   }
-  position_ = static_cast<std::int32_t>(get_u32(&f.data[0]));
-  velocity_ = static_cast<std::int32_t>(get_u32(&f.data[4]));
+  take_tpdo_values(f, 8);
   stamp_ = now;
-  have_position_ = true;
   received_ |= kTpdo3Bit;
+}
+
+void CanopenJoint::take_tpdo_values(const CanFrame& f, int base) noexcept {
+  // An offset in [base, base + 8) belongs to this TPDO (pdo_layout keeps every one in range).
+  const auto here = [&](std::int8_t at) { return at >= base && at < base + 8; };
+  const auto at = [&](std::int8_t offset) { return &f.data[static_cast<std::size_t>(offset - base)]; };
+  if (here(layout_.statusword)) {
+    statusword_ = get_u16(at(layout_.statusword));
+    have_statusword_ = true;
+  }
+  if (here(layout_.mode_display)) mode_display_ = static_cast<std::int8_t>(*at(layout_.mode_display));
+  if (here(layout_.position)) {
+    position_ = static_cast<std::int32_t>(get_u32(at(layout_.position)));
+    have_position_ = true;
+  }
+  if (here(layout_.velocity)) velocity_ = static_cast<std::int32_t>(get_u32(at(layout_.velocity)));
 }
 
 void CanopenJoint::start_step(Nanoseconds now) noexcept {
@@ -564,14 +682,11 @@ Status CanopenJoint::exchange(double period_s) noexcept {
   // session has arrived, no RPDO goes out (the drive waits in its state, and the ip target
   // sent before 'ip mode active' is always the drive's own position; the same in csp).
   if (!have_position_) return {};
-  CanFrame f = make_frame(kRpdo1Base + config_.node_id, csp ? 6 : 8);
-  put_u16(&f.data[0], cw);
-  if (csp) {
-    put_u32(&f.data[2], static_cast<std::uint32_t>(ip_target_));
-  } else {
-    put_u16(&f.data[2], static_cast<std::uint16_t>(vl));
-    put_u32(&f.data[4], static_cast<std::uint32_t>(ip_target_));
-  }
+  CanFrame f = make_frame(kRpdo1Base + config_.node_id, layout_.rpdo_length);
+  const auto at = [&](std::int8_t offset) { return &f.data[static_cast<std::size_t>(offset)]; };
+  put_u16(at(layout_.controlword), cw);
+  if (layout_.vl_target >= 0) put_u16(at(layout_.vl_target), static_cast<std::uint16_t>(vl));
+  if (layout_.position_target >= 0) put_u32(at(layout_.position_target), static_cast<std::uint32_t>(ip_target_));
   last_cw_ = cw;
   return send(f);
 }

@@ -4,6 +4,8 @@
 // the tracking bounds below, and the candump log must pass the independent checker
 // (tests/hil/check_canopen_candump.py): NMT/SDO start-up, SYNC period, PDO contents, and the
 // end of the session (every drive handed back with NMT reset communication, no heartbeat loss).
+// The same run with the PRL+ configuration from config/prl_plus.dcf, and in csp against the
+// virtual arm configured for csp.
 // A second run injects an EMCY mid-task: spb run must stop at once (the group has put every
 // joint into Quick Stop), name the joint and the code, and exit 1.
 
@@ -129,6 +131,37 @@ TEST_F(RunCanopenHil, ScrewTaskCompletesWithinBoundsAndTheBusLogPassesTheIndepen
   EXPECT_EQ(std::system(check.c_str()), 0) << check;
 }
 
+// The same run with the PRL+ start-up configuration loaded from its shipped file
+// (config/prl_plus.dcf): the same objects and mappings on the bus (the checker), and the task
+// completes within the same bounds.
+TEST_F(RunCanopenHil, ScrewTaskWithThePrlPlusConfigurationFromItsFile) {
+  const std::string dir = spb::test::vm_out_dir();
+  const std::string dump_log = dir + "/run_canopen_dcf.candump";
+  const std::string telemetry = dir + "/run_canopen_dcf.csv";
+  spb::test::CandumpRecorder dump(kIface, dump_log);
+  const pid_t arm = start_arm({"--drive-config", std::string(SPB_SOURCE_DIR) + "/config/prl_plus.dcf"});
+  const auto ran = run_command(spb() + " run --task screw --drives canopen --iface " + kIface + " --drive-config " +
+                               SPB_SOURCE_DIR + "/config/prl_plus.dcf" + kRunOptions + " --log " + telemetry);
+  std::this_thread::sleep_for(1s);
+  stop_process(arm);
+  ASSERT_TRUE(dump.stop()) << "no candump log";
+  std::printf("%s%s", ran.out.c_str(), ran.err.c_str());
+  ASSERT_EQ(ran.exit_status, 0) << ran.err;
+  EXPECT_NE(ran.out.find("in interpolated position mode"), std::string::npos) << ran.out;
+  EXPECT_NE(ran.out.find("start-up objects and PDO mappings from " + std::string(SPB_SOURCE_DIR) + "/config/prl_plus.dcf"),
+            std::string::npos) << ran.out;
+  EXPECT_NE(ran.out.find("ended: completed"), std::string::npos) << ran.out;
+  const Telemetry t = read_telemetry(telemetry);
+  std::printf("telemetry: %d cycles run of %.0f, max position error %.3g m, max orientation error %.3g rad\n",
+              t.armed_cycles, t.last_armed_cycle + 1, t.max_position_error, t.max_orientation_error);
+  EXPECT_GE(t.last_armed_cycle, 11200);
+  EXPECT_LT(t.max_position_error, kMaxPositionError);
+  EXPECT_LT(t.max_orientation_error, kMaxOrientationError);
+  const std::string check = "python3 " + std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py " +
+                            dump_log + " --nodes 3-9 --sync-period-ms 4 --released";
+  EXPECT_EQ(std::system(check.c_str()), 0) << check;
+}
+
 // The same task in cyclic synchronous position (CiA 402 mode 8) against the virtual arm
 // configured for csp (--csp: 0x6502 bit 7, 0x607A mappable; it faults on a target beyond its
 // reach or a following error), with the ip run's bounds; the log must pass the same checker,
@@ -138,7 +171,11 @@ TEST_F(RunCanopenHil, ScrewTaskInCspModeCompletesWithinTheSameBounds) {
   const std::string dump_log = dir + "/run_canopen_csp.candump";
   const std::string telemetry = dir + "/run_canopen_csp.csv";
   spb::test::CandumpRecorder dump(kIface, dump_log);
-  const pid_t arm = start_arm({"--csp"});
+  // In the VM the virtual arm itself stalls for tens of ms and then handles several SYNCs at
+  // one instant, each without motion: its lag then grows by one exchange of motion per SYNC
+  // held back (up to 0.3 degrees each). A window of 10 degrees, inside the run's tracking
+  // bound, keeps that VM artefact from ending the run; the window itself is unit-tested.
+  const pid_t arm = start_arm({"--csp", "--following-error-window", "10000"});
   const auto t0 = std::chrono::steady_clock::now();
   const auto ran = run_command(spb() + " run --task screw --drives canopen --mode csp --iface " + kIface + kRunOptions +
                                " --log " + telemetry);

@@ -831,6 +831,43 @@ TEST(VirtualPrlArm, CspModeTracksVelocitiesAndReachesEachTargetWithinTheExchange
   }
 }
 
+// PDO mappings from a configuration (here: position in TPDO1 beside the statusword, velocity
+// alone in TPDO3, csp's RPDO) are written, read back and used by the exchange.
+TEST(VirtualPrlArm, ConfiguredPdoMappingsAreWrittenAndUsedByTheExchange) {
+  auto config = lwa4_config(co::OperationMode::CyclicSyncPosition);
+  config.joint.tpdo1.count = 3;
+  config.joint.tpdo1.entries = {co::pdo_mapping_entry(co::object::kStatusword, 0, 16),
+                                co::pdo_mapping_entry(co::object::kModesOfOperationDisplay, 0, 8),
+                                co::pdo_mapping_entry(co::object::kPositionActual, 0, 32)};
+  config.joint.tpdo3.count = 1;
+  config.joint.tpdo3.entries = {co::pdo_mapping_entry(co::object::kVelocityActual, 0, 32)};
+  Rig rig(config);
+  ASSERT_TRUE(rig.drives->configuration_status().ok());
+  rig.arm = std::make_unique<VirtualPrlArm>(rig.net->endpoint(1), csp_drive());
+  rig.arm->power_on(rig.now);
+  for (int i = 0; i < kDofs; ++i) rig.arm->node(i).set_position_mdeg(1000.0 * (i + 1));
+  ASSERT_TRUE(rig.enable_and_wait());
+  const auto v = moving_command();
+  ASSERT_TRUE(rig.drives->command_velocity(v).ok());
+  rig.step(500ms);
+  const auto m = rig.drives->read();
+  ASSERT_TRUE(m.valid);
+  for (int i = 0; i < kDofs; ++i) {
+    // Measured one SYNC before the drive's present position; targets are whole mdeg per 4 ms
+    // (velocity steps of 250 mdeg/s = 0.0044 rad/s).
+    const double one_exchange = std::abs(v(i)) * co::kMilliDegreesPerRadian<double> * 0.004;
+    EXPECT_NEAR(rig.drives->joint(i).position_mdeg(), rig.arm->node(i).position_mdeg(), one_exchange + 1.0) << i;
+    EXPECT_GT(std::abs(rig.drives->joint(i).position_mdeg() - 1000.0 * (i + 1)), 100.0) << i << " moved";
+    EXPECT_NEAR(m.velocity(i), v(i), 0.005) << i;
+  }
+  co::JointConfig bad = config.joint;
+  bad.rpdo1.count = 2;
+  bad.rpdo1.entries = {co::pdo_mapping_entry(co::object::kControlword, 0, 16),
+                       co::pdo_mapping_entry(co::object::kIpDataRecord, 1, 32)};  // ip's target in csp
+  co::CanopenJoint j;
+  EXPECT_EQ(j.bind(rig.net->endpoint(0), bad).error(), spb::Error::InvalidArgument);
+}
+
 TEST(VirtualPrlArm, CspAgainstAPrlPlusFailsTheStartUpOnSupportedModes) {
   Rig rig(lwa4_config(co::OperationMode::CyclicSyncPosition));  // the arm as shipped: no csp
   EXPECT_TRUE(rig.drives->enable().ok());

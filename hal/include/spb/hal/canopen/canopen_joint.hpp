@@ -58,6 +58,22 @@ enum class JointPhase : std::uint8_t {
 /// Short name of a phase (never null).
 const char* to_string(JointPhase p) noexcept;
 
+/// A PDO mapping (CiA 301 0x1600 / 0x1A00 ..): entries pdo_mapping_entry(index, sub, bits).
+/// count 0 = the master's built-in mapping for the mode.
+struct PdoMap {
+  static constexpr std::size_t kMaxEntries = 8;
+  std::uint8_t count = 0;
+  std::array<std::uint32_t, kMaxEntries> entries{};
+};
+
+/// One extra object written at start-up (and read back): `size` bytes of `value`.
+struct SdoWrite {
+  std::uint16_t index = 0;
+  std::uint8_t sub = 0;
+  std::uint8_t size = 0;  ///< 1, 2 or 4
+  std::uint32_t value = 0;
+};
+
 /// Settings of one joint. Times are CANopen object values, so whole milliseconds.
 /// Everything the run depends on is written or checked at start-up, the manufacturer and
 /// profile area included: NMT reset communication restores only 0x1000-0x1FFF (CiA 301), so a
@@ -96,6 +112,17 @@ struct JointConfig {
   /// 0x607D must contain it, so that the drive never stops the joint inside the model's range.
   std::int32_t required_min_mdeg = 0;
   std::int32_t required_max_mdeg = 0;
+  /// PDO mappings (count 0: built-in). RPDO1 may hold only what the master supplies (0x6040,
+  /// 0x6042, 0x60C1:1 in ip, 0x607A in csp) and must hold the controlword and the mode's
+  /// target; TPDO1 and TPDO3 (both non-empty) must hold 0x6041, 0x6061, 0x6064 and 0x606C once
+  /// each, with their sizes (16, 8, 32, 32 bits); other TPDO entries are skipped. <= 64 bits.
+  PdoMap rpdo1{};
+  PdoMap tpdo1{};
+  PdoMap tpdo3{};
+  /// Extra objects written and read back before the PDO mapping (a configuration file's).
+  static constexpr std::size_t kMaxExtraWrites = 8;
+  std::array<SdoWrite, kMaxExtraWrites> extra_writes{};
+  std::uint8_t extra_write_count = 0;
   std::uint8_t stale_limit = 3;           ///< consecutive cycles without TPDOs before Fault (>= 1)
   std::uint16_t enable_timeout_cycles = 100;  ///< exchange cycles allowed from NMT start to enabled
 };
@@ -136,9 +163,34 @@ struct SdoStep {
 /// mapping sequence (disable, count 0, entries, count, transmission type, enable) with
 /// read-back for RPDO1 (controlword, then 0x6042 and 0x60C1:1 in vl and ip, 0x607A in csp),
 /// TPDO1 and TPDO3, mode selection
-/// confirmed by 0x6061, and a final Shutdown controlword. Returns the number of steps written.
-inline constexpr std::size_t kMaxConfigSteps = 80;
+/// confirmed by 0x6061, and a final Shutdown controlword. Returns the number of steps the
+/// sequence needs (only the first kMaxConfigSteps are written: more is a configuration error).
+inline constexpr std::size_t kMaxConfigSteps = 128;
 std::size_t build_config_sequence(const JointConfig& config, std::array<SdoStep, kMaxConfigSteps>& steps) noexcept;
+
+/// The mappings a configuration uses: its own, or the built-in ones for its mode.
+PdoMap effective_rpdo1(const JointConfig& config) noexcept;
+PdoMap effective_tpdo1(const JointConfig& config) noexcept;
+PdoMap effective_tpdo3(const JointConfig& config) noexcept;
+
+/// Where the master's values sit in its PDOs (byte offsets, -1 = not mapped) and their lengths.
+struct PdoLayout {
+  std::uint8_t rpdo_length = 0;
+  std::int8_t controlword = -1;
+  std::int8_t vl_target = -1;
+  std::int8_t position_target = -1;  ///< 0x60C1:1 in ip, 0x607A in csp
+  std::uint8_t tpdo1_length = 0;
+  std::uint8_t tpdo3_length = 0;
+  /// Offsets of 0x6041, 0x6061, 0x6064 and 0x606C: in TPDO1 when < 8, in TPDO3 at value - 8.
+  std::int8_t statusword = -1;
+  std::int8_t mode_display = -1;
+  std::int8_t position = -1;
+  std::int8_t velocity = -1;
+};
+
+/// The layout of a configuration's mappings. Errors: InvalidArgument (an RPDO entry the master
+/// cannot fill, a required object missing or mapped twice, a wrong size, over 64 bits).
+Result<PdoLayout> pdo_layout(const JointConfig& config) noexcept;
 
 /// Master side of one joint. Real-time safe: every call is bounded and allocation-free.
 class CanopenJoint {
@@ -147,7 +199,8 @@ class CanopenJoint {
   CanopenJoint(const CanopenJoint&) = delete;
   CanopenJoint& operator=(const CanopenJoint&) = delete;
 
-  /// Binds to `bus` with `config`. Errors: InvalidArgument (node ids, timeouts, stale limit).
+  /// Binds to `bus` with `config`. Errors: InvalidArgument (node ids, timeouts, stale limit,
+  /// PDO mappings: see pdo_layout), CapacityExceeded (over kMaxConfigSteps SDO steps).
   Status bind(CanBus& bus, const JointConfig& config) noexcept;
 
   /// Starts (re)initialisation at `now`: NMT reset communication, then boot-up, configuration,
@@ -231,6 +284,7 @@ class CanopenJoint {
   bool step_passes(const SdoStep& s, std::uint32_t value) noexcept;
   void on_tpdo1(const CanFrame& f) noexcept;
   void on_tpdo3(const CanFrame& f, Nanoseconds now) noexcept;
+  void take_tpdo_values(const CanFrame& f, int base) noexcept;
   Status send(const CanFrame& f) noexcept;
 
   CanBus* bus_ = nullptr;
@@ -238,6 +292,7 @@ class CanopenJoint {
   SdoClient sdo_{};
   HeartbeatConsumer heartbeat_{};
   std::array<SdoStep, kMaxConfigSteps> steps_{};
+  PdoLayout layout_{};
   std::size_t step_count_ = 0;
   std::size_t step_ = 0;
   Nanoseconds mode_deadline_{0};
