@@ -48,7 +48,7 @@ constexpr std::string_view kSkippedSections[] = {
 };
 
 constexpr std::string_view kIgnoredKeys[] = {
-    "parametername", "objecttype", "accesstype", "defaultvalue", "pdomapping", "lowlimit", "highlimit",
+    "parametername", "accesstype", "defaultvalue", "pdomapping", "lowlimit", "highlimit", "objflags",
 };
 
 char lower(char c) noexcept { return c >= 'A' && c <= 'Z' ? static_cast<char>(c - 'A' + 'a') : c; }
@@ -287,6 +287,22 @@ class Parser {
       type_ = static_cast<std::uint16_t>(t);
       return true;
     }
+    // The header of an ARRAY or RECORD ([1600] with SubNumber=, ObjectType=0x8/0x9) carries
+    // no value of its own: its sub-indices are the [IIIIsubS] sections.
+    if (equal_nocase(key, "SubNumber")) {
+      header_ = true;
+      return true;
+    }
+    if (equal_nocase(key, "ObjectType")) {
+      std::int64_t t = 0;
+      bool hex = false;
+      if (!parse_number(value, t, hex) || (t != 7 && t != 8 && t != 9)) {
+        message().text("ObjectType must be 0x7 (VAR), 0x8 (ARRAY) or 0x9 (RECORD)");
+        return fail(line);
+      }
+      header_ = header_ || t != 7;
+      return true;
+    }
     for (std::string_view k : kIgnoredKeys) {
       if (equal_nocase(key, k)) return true;
     }
@@ -299,6 +315,7 @@ class Parser {
     skipping_ = false;
     value_line_ = 0;
     type_line_ = 0;
+    header_ = false;
     section_line_ = line;
     for (std::string_view k : kSkippedSections) {
       if (equal_nocase(name, k)) {
@@ -318,7 +335,8 @@ class Parser {
     }
     index_ = static_cast<std::uint16_t>(index);
     sub_ = static_cast<std::uint8_t>(sub);
-    const std::uint32_t key = (index << 8) | sub;
+    // [IIII] and [IIIIsubS] are different sections (a record header and its sub 0).
+    const std::uint32_t key = (index << 16) | (split == std::string_view::npos ? 0U : 0x100U | sub);
     for (std::size_t i = 0; i < seen_count_; ++i) {
       if (seen_[i] == key) {
         message().text("duplicate section for object ").object(index_, sub_).text(" (first on line ").dec(seen_lines_[i]).text(")");
@@ -337,6 +355,13 @@ class Parser {
   bool finish_section() noexcept {
     if (!in_section_ || skipping_) return true;
     in_section_ = false;
+    if (header_) {
+      if (value_line_ != 0) {
+        message().text("a record or array header [").hex(index_, 4).text("] takes no ParameterValue");
+        return fail(value_line_);
+      }
+      return true;
+    }
     if (value_line_ == 0) {
       message().text("no ParameterValue for object ").object(index_, sub_);
       return fail(section_line_);
@@ -513,6 +538,7 @@ class Parser {
   std::uint32_t type_line_ = 0;
   std::uint16_t type_ = 0;
   bool mode_given_ = false;
+  bool header_ = false;
   std::array<std::uint32_t, 96> seen_{};
   std::array<std::uint32_t, 96> seen_lines_{};
   std::size_t seen_count_ = 0;

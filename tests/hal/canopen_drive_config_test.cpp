@@ -177,6 +177,17 @@ TEST(DriveConfig, TooManyExtraObjectsIsACapacityError) {
   EXPECT_EQ(p.error.line, 27U);
 }
 
+TEST(DriveConfig, RecordHeadersAsDcfToolsWriteThemAreAccepted) {
+  const Parsed p = parse(with_mode(
+      "[1A02]\nParameterName=TPDO3 mapping\nObjectType=0x9\nSubNumber=3\n"
+      "[1A02sub0]\nParameterValue=2\n[1A02sub1]\nParameterValue=0x60640020\n[1A02sub2]\nParameterValue=0x606C0020\n"));
+  ASSERT_TRUE(p.status.ok()) << p.error.line << ": " << p.error.message.data();
+  EXPECT_EQ(p.file.tpdo3.count, 2);
+  const Parsed bad = parse(with_mode("[1A02]\nObjectType=0x9\nParameterValue=2\n"));
+  EXPECT_FALSE(bad.status.ok());
+  EXPECT_EQ(bad.error.line, 5U) << bad.error.message.data();
+}
+
 TEST(DriveConfig, HexValuesAreRawBitsAndCrLfLinesWork) {
   const Parsed p = parse("[6060]\r\nParameterValue=0x08\r\n[60C2sub2]\r\nParameterValue=0xFD\r\n");
   ASSERT_TRUE(p.status.ok()) << p.error.line << ": " << p.error.message.data();

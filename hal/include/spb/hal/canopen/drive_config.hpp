@@ -13,7 +13,9 @@
 //     ParameterValue=V  (required: decimal, -decimal or 0x hex)
 //     DataType=0xTTTT   (optional for known objects, where it must match; required for
 //                        manufacturer objects 0x2000-0x5FFF: 0x0002 INTEGER8 ... 0x0007 UNSIGNED32)
-//     ParameterName, ObjectType, AccessType, DefaultValue, PDOMapping, LowLimit, HighLimit:
+//     ObjectType=0x7 (VAR) or, with SubNumber=, 0x8/0x9: the header of an ARRAY or RECORD
+//     such as [1600], which takes no ParameterValue (its sub-indices are the sections).
+//     ParameterName, AccessType, DefaultValue, PDOMapping, LowLimit, HighLimit, ObjFlags:
 //     accepted and ignored.
 // The objects:
 //   6060       modes of operation: 2 (vl), 7 (ip) or 8 (csp); required.
