@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
+#include <random>
 #include <sstream>
 #include <string>
 
@@ -192,6 +194,36 @@ TEST(DriveConfig, HexValuesAreRawBitsAndCrLfLinesWork) {
   const Parsed p = parse("[6060]\r\nParameterValue=0x08\r\n[60C2sub2]\r\nParameterValue=0xFD\r\n");
   ASSERT_TRUE(p.status.ok()) << p.error.line << ": " << p.error.message.data();
   EXPECT_EQ(p.file.mode, co::OperationMode::CyclicSyncPosition);
+}
+
+// Seeded mutations of the shipped file (bytes replaced, lines dropped or repeated, the text cut
+// anywhere): never a crash, and every refusal names a line of the text with a message.
+TEST(DriveConfig, MutatedFilesAreParsedOrRefusedWithALineNeverACrash) {
+  const std::string good = read_text(std::string(SPB_SOURCE_DIR) + "/config/prl_plus.dcf");
+  ASSERT_FALSE(good.empty());
+  std::mt19937 rng(20261219);
+  const std::string alphabet = "[]=;#\n\r x0123456789abcdefsubABCDEF-+ParameterValueDataType";
+  int refused = 0;
+  for (int k = 0; k < 3000; ++k) {
+    std::string text = good;
+    const int edits = 1 + static_cast<int>(rng() % 4);
+    for (int e = 0; e < edits && !text.empty(); ++e) {
+      const std::size_t at = rng() % text.size();
+      switch (rng() % 4) {
+        case 0: text[at] = alphabet[rng() % alphabet.size()]; break;
+        case 1: text.erase(at, rng() % 40); break;
+        case 2: text.insert(at, text.substr(rng() % text.size(), rng() % 60)); break;
+        default: text.resize(at); break;
+      }
+    }
+    const Parsed p = parse(text);
+    if (p.status.ok()) continue;
+    ++refused;
+    const auto lines = static_cast<std::uint32_t>(std::count(text.begin(), text.end(), '\n') + 1);
+    EXPECT_LE(p.error.line, lines) << text;
+    EXPECT_GT(std::string(p.error.message.data()).size(), 5U) << text;
+  }
+  EXPECT_GT(refused, 1000) << "the mutations must mostly break the file";
 }
 
 }  // namespace
