@@ -89,6 +89,9 @@ co::CanopenConfig<kLwa4dDofs> run_canopen_config(const RunDriveOptions& options)
         static_cast<std::int32_t>(std::floor(model.lower(i) * co::kMilliDegreesPerRadian<double>)),
         static_cast<std::int32_t>(std::ceil(model.upper(i) * co::kMilliDegreesPerRadian<double>))};
   }
+  // A configuration file replaces the built-in mode, 0x200E, 0x604C, 0x6065, PDO mappings
+  // and extra objects (its 0x60C2 has been checked against the exchange period).
+  if (options.has_drive_config) co::apply_drive_config(options.drive_config, c.joint);
   c.joint.stale_limit = static_cast<std::uint8_t>(options.stale_exchanges);
   c.joint.enable_timeout_cycles = static_cast<std::uint16_t>(2000 / options.exchange_ms);
   return c;
@@ -166,7 +169,9 @@ int RunDrives::open_canopen(const RunDriveOptions& options, hal::Clock& clock) {
   int n = std::snprintf(text, sizeof text,
                         "CANopen CiA 402 in %s mode, nodes %d-%d on %s, exchange every %d ms (bus load %.0f %% "
                         "worst case), enabled in %.0f ms; vendor 0x%08X, firmware revisions",
-                        options.mode == co::OperationMode::Velocity ? "vl" : "interpolated position",
+                        options.mode == co::OperationMode::Velocity             ? "vl"
+                        : options.mode == co::OperationMode::CyclicSyncPosition ? "cyclic synchronous position"
+                                                                                : "interpolated position",
                         options.first_node, options.first_node + kLwa4dDofs - 1, options.iface.c_str(),
                         options.exchange_ms, load.ok() ? load.value().worst_case * 100.0 : 0.0,
                         static_cast<double>((clock.now() - t0).count()) * 1e-6,
@@ -177,6 +182,8 @@ int RunDrives::open_canopen(const RunDriveOptions& options, hal::Clock& clock) {
                        static_cast<unsigned>(canopen_->joint(i).identity().revision));
   }
   description_ = text;
+  description_ += options.has_drive_config ? "; start-up objects and PDO mappings from " : "; built-in start-up objects";
+  if (options.has_drive_config) description_ += options.drive_config_path;
   return -1;
 }
 

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "spb/hal/canopen/canopen_drives.hpp"
+#include "spb/hal/canopen/drive_config.hpp"
 #include "spb/hal/clock.hpp"
 #include "spb/hal/joint_drives.hpp"
 #include "spb/port/linux/socket_can_bus.hpp"
@@ -28,9 +29,15 @@ struct RunDriveOptions {
   int exchange_ms = 4;     ///< canopen: SYNC/PDO exchange period (ms)
   int stale_exchanges = 5; ///< canopen: exchanges in a row without TPDOs before a joint faults
   /// canopen: interpolated position (0x60C1, INT32 milli-degrees: the joints' full speed) or
-  /// velocity "vl" (0x6042, INT16 milli-degrees/s: at most 32.767 degrees/s)
+  /// velocity "vl" (0x6042, INT16 milli-degrees/s: at most 32.767 degrees/s), or cyclic
+  /// synchronous position "csp" (0x607A, INT32 milli-degrees, for drives that have it)
   hal::canopen::OperationMode mode = hal::canopen::OperationMode::InterpolatedPosition;
   double enable_timeout = 10.0;  ///< canopen: s allowed from start-up to Operation Enabled
+  /// canopen: the start-up objects and PDO mappings of --drive-config FILE (when has_drive_config);
+  /// otherwise the built-in values, which config/prl_plus.dcf repeats.
+  bool has_drive_config = false;
+  std::string drive_config_path;
+  hal::canopen::DriveConfigFile drive_config{};
 };
 
 /// The CANopen group settings spb run uses for the LWA4 (node ids, exchange period, and

@@ -84,10 +84,10 @@ const char* describe_emcy(std::uint16_t error_code) noexcept {
     case 0x8240: return "unexpected SYNC data length";
     case emcy_code::kRpdoTimeout: return "RPDO timeout";
     case 0x8311: return "excess torque";
-    case 0x8400: return "velocity speed controller";
+    case emcy_code::kVelocityController: return "velocity speed controller";
     case 0x8500: return "position controller";
     case 0x8600: return "positioning controller";
-    case 0x8611: return "following error";
+    case emcy_code::kFollowingError: return "following error";
     case emcy_code::kPositionLimit: return "position reference limit";
     case emcy_code::kSyncController: return "sync controller";
     case 0x9000: return "external error";
