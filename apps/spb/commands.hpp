@@ -13,5 +13,6 @@ int virtual_arm_main(int argc, char** argv);
 int run_main(int argc, char** argv);
 int move_main(int argc, char** argv);
 int check_main(int argc, char** argv);
+int plot_main(int argc, char** argv);
 
 }  // namespace spb::app

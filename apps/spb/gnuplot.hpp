@@ -1,7 +1,17 @@
 #pragma once
-// Running gnuplot on a script written next to its data (spb sim --out, spb check --out).
+// Plots of the spb program (spb sim --out, spb check --out, spb plot): the C++ side writes
+// data files and a gnuplot script next to them, then runs gnuplot on the script. The drawing
+// helpers here write the figures the three commands share, in one style: the same colour for a
+// joint (or an axis x, y, z) in every figure, reference as a line and actual as markers of the
+// same colour, keys outside the data, axis units scaled to the values (unit_for()).
 
+#include <cstdio>
 #include <string>
+#include <vector>
+
+#include "spb/chain.hpp"
+#include "spb/joint_limits.hpp"
+#include "spb/lwa4d.hpp"
 
 namespace spb::app {
 
@@ -18,5 +28,83 @@ bool gnuplot_available();
 /// Runs gnuplot on DIR/SCRIPT in DIR. Returns true, or false after one line on stderr
 /// ("spb COMMAND: gnuplot failed ...").
 bool run_gnuplot(const char* command, const std::string& dir, const std::string& script);
+
+/// The quantity an axis shows, for unit_for().
+enum class Quantity { Length, Angle, Time };
+
+/// A unit to show values in: shown value = SI value (m, rad, s) * scale.
+struct AxisUnit {
+  double scale = 1.0;
+  const char* name = "";  ///< "m", "mm", "µm", "rad", "mrad", "µrad", "s", "ms", "µs" (UTF-8)
+};
+
+/// The unit in which magnitudes up to `largest` (SI unit, >= 0) read as numbers from 1 to
+/// 1000: the SI unit from 1 up, milli from 1e-3, micro below; the SI unit when `largest` is 0,
+/// negative or not finite.
+AxisUnit unit_for(Quantity quantity, double largest);
+
+/// One figure's frame: the script it goes to, the name in its title (a task or file name,
+/// already gnuplot_text()) and the unit of its time axis.
+struct Figure {
+  std::FILE* gp = nullptr;
+  std::string name;
+  AxisUnit time{1.0, "s"};
+  std::string time_label = "t";  ///< the time axis' name, e.g. "t" or "path time"
+};
+
+/// Starts a figure: resets gnuplot's settings to the shared style and opens PNG `png` of
+/// width x height pixels.
+void begin_figure(const Figure& f, const char* png, int width, int height);
+
+/// Columns (1-based, as gnuplot's `using`) of a data file.
+struct DataColumns {
+  std::string file;  ///< data file name in the script's folder
+  int t = 1;         ///< time (s)
+  int every = 1;     ///< markers (actual values) on every this many rows
+};
+
+/// The tool path in space: the reference (line, column `ref` = x, then y and z) and, when
+/// `actual` > 0, the actual position (markers) from `path`, and at each row of `frames` (from
+/// write_frames()) a small frame of the orientation there: x red, y green, z blue. `length`:
+/// unit of the axes; `frames_note`: what the frames mark (e.g. "at the waypoints"); the
+/// frames are numbered from 1.
+void plot_path_3d(const Figure& f, const DataColumns& path, int ref, int actual, const std::string& frames,
+                  const AxisUnit& length, const std::string& frames_note);
+
+/// Writes one row per pose to `out` for plot_path_3d(): x,y,z (m) and the tool's x, y and z
+/// axes in world coordinates, each `axis_length` (m) long.
+void write_frames(std::FILE* out, const std::vector<Pose<double>>& poses, double axis_length);
+
+/// Position against reference, one panel per axis: reference x, y, z (columns ref..ref+2) as
+/// lines, actual (actual..actual+2) as markers of the same colour.
+void plot_position_tracking(const Figure& f, const DataColumns& d, int ref, int actual, const AxisUnit& length);
+
+/// Tracking error: position (column `position`, m) and orientation (`orientation`, rad) in two
+/// panels, in the units given.
+void plot_tracking_error(const Figure& f, const DataColumns& d, int position, int orientation,
+                         const AxisUnit& length, const AxisUnit& angle);
+
+/// Joint positions (columns phi..phi+6, rad), one panel per joint, with its position limits as
+/// dashed lines.
+void plot_joint_positions(const Figure& f, const DataColumns& d, int phi, const JointLimits<kLwa4dDofs, double>& limits);
+
+/// Each joint's velocity (columns first..first+6) as a share of its limit in %: the value
+/// times factor[i] (100 / limit for rad/s, 100 for a share), with +-100 % as dashed lines
+/// (`signed_values`: also -100 %).
+void plot_velocity_share(const Figure& f, const DataColumns& d, int first, const double (&factor)[kLwa4dDofs],
+                         bool signed_values, const std::string& what);
+
+/// The smallest singular value of the Jacobian (column `column`) with the damping threshold
+/// s_min as a dashed line.
+void plot_singular_value(const Figure& f, const DataColumns& d, int column, double s_min);
+
+/// The speed factor sigma (column `sigma`) and, when `limiting` > 0, the joint that limits it
+/// (column `limiting`, 1-7, 0 none) in a panel below; pass 0 when no joint ever limited it
+/// (the title then says so, rather than an empty panel).
+void plot_speed_factor(const Figure& f, const DataColumns& d, int sigma, int limiting);
+
+/// Renders DIR/SCRIPT: when gnuplot is missing, one line on stderr ("spb COMMAND: gnuplot not
+/// found: ...; apt-get install gnuplot-nox ...") and false; else run_gnuplot().
+bool render(const char* command, const std::string& dir, const std::string& script);
 
 }  // namespace spb::app

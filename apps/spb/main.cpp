@@ -19,6 +19,7 @@ constexpr Command kCommands[] = {
     {"sim", spb::app::sim_main, "closed-loop kinematic LWA4D simulation with summary and plots"},
     {"virtual-arm", spb::app::virtual_arm_main, "PRL+-like CiA 402 drives on a CAN interface, with fault injection"},
     {"run", spb::app::run_main, "real-time 1 kHz loop: trajectory, controller, drives, safe stop"},
+    {"plot", spb::app::plot_main, "pictures of a spb run --log file: path, joints, speed factor, timing"},
     {"move", spb::app::move_main, "synchronised jerk-limited joint move of the simulated LWA4D"},
 };
 

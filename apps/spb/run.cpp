@@ -35,6 +35,7 @@
 #include "spb/port/linux/rt_setup.hpp"
 #include "spb/port/linux/telemetry_writer.hpp"
 #include "spb/run_drives.hpp"
+#include "spb/run_log.hpp"
 #include "spb/printable.hpp"
 #include "spb/spsc_ring.hpp"
 #include "spb/strict_number.hpp"
@@ -319,10 +320,6 @@ struct OperatorMessage {
   double speed;
 };
 SpscRing<OperatorMessage, 64> g_operator;
-
-constexpr const char* kLogHeader =
-    "cycle,t,jitter_us,compute_us,state,phi1,phi2,phi3,phi4,phi5,phi6,phi7,cmd1,cmd2,cmd3,cmd4,cmd5,"
-    "cmd6,cmd7,x,y,z,qw,qx,qy,qz,position_error,orientation_error,tau,sigma,limiting_joint\n";
 
 int format_record(const Record& r, char* buf, std::size_t size) noexcept {
   int n = std::snprintf(buf, size, "%" PRIu64 ",%.6f,%.3f,%.3f,%u", r.cycle, r.t,
@@ -721,7 +718,7 @@ int run_main(int argc, char** argv) {
   std::unique_ptr<Writer> writer;
   if (loop->log) {
     log = std::fopen(opt.log.c_str(), "w");
-    if (log == nullptr || std::fputs(kLogHeader, log) < 0) {
+    if (log == nullptr || std::fputs(kRunLogHeader, log) < 0) {
       std::fprintf(stderr, "spb run: cannot write '%s': %s\n", opt.log.c_str(), std::strerror(errno));
       if (log != nullptr) std::fclose(log);
       return 1;
