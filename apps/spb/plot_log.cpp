@@ -212,7 +212,7 @@ bool parse_row(std::string_view line, LogRow& row, std::string& error) {
 }
 
 // p-quantile of `values` (reordered).
-double quantile(std::vector<float>& values, double p) {
+double quantile(std::vector<double>& values, double p) {
   if (values.empty()) return 0.0;
   const auto k = static_cast<std::size_t>(std::min(p * static_cast<double>(values.size()), static_cast<double>(values.size() - 1)));
   std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(k), values.end());
@@ -296,8 +296,8 @@ int plot_main(int argc, char** argv) {
 
   const auto chain = lwa4d_chain<double>();
   const auto limits = lwa4d_limits<double>();
-  std::vector<float> jitter;
-  std::vector<float> compute;
+  std::vector<double> jitter;
+  std::vector<double> compute;
   std::vector<Pose<double>> sampled;  // reference poses every kSampleStep path rows
   constexpr long kSampleStep = 50;
   long rows = 0;
@@ -335,12 +335,12 @@ int plot_main(int argc, char** argv) {
     t_last = r.t;
     ++rows;
     limited = limited || r.limiting_joint > 0;
-    jitter.push_back(static_cast<float>(r.jitter_us));
+    jitter.push_back(r.jitter_us);
     const bool moving = r.moving();
     std::fprintf(out.timing.file(), "%.6f,%.3f,", r.t, r.jitter_us);
     if (!moving) {
       std::fprintf(out.timing.file(), "%.3f", r.compute_us);
-      compute.push_back(static_cast<float>(r.compute_us));
+      compute.push_back(r.compute_us);
     }
     std::fputc('\n', out.timing.file());
     const Eigen::Matrix<double, 6, kLwa4dDofs> j = chain.jacobian(r.phi);
@@ -398,8 +398,8 @@ int plot_main(int argc, char** argv) {
   const double first_bin = std::floor(j_min / width) * width;
   const auto bins = static_cast<std::size_t>(std::floor((j_max - first_bin) / width)) + 1;
   std::vector<long> counts(bins, 0);
-  for (const float v : jitter) {
-    counts[std::min(bins - 1, static_cast<std::size_t>(std::max(0.0, std::floor((static_cast<double>(v) - first_bin) / width))))] += 1;
+  for (const double v : jitter) {
+    counts[std::min(bins - 1, static_cast<std::size_t>(std::max(0.0, std::floor((v - first_bin) / width))))] += 1;
   }
   std::fputs("from_us,to_us,count\n", out.histogram.file());
   for (std::size_t b = 0; b < bins; ++b) {

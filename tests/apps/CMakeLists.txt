@@ -8,5 +8,5 @@ endforeach()
 
 # The spb program's helpers, compiled in (the program itself is an executable, not a library).
 spb_add_test(NAME apps_cli_helpers_test SOURCES cli_helpers_tests.cpp ${PROJECT_SOURCE_DIR}/apps/spb/printable.cpp
-  ${PROJECT_SOURCE_DIR}/apps/spb/strict_number.cpp LIBS spb_core LABELS apps)
+  ${PROJECT_SOURCE_DIR}/apps/spb/strict_number.cpp ${PROJECT_SOURCE_DIR}/apps/spb/gnuplot.cpp LIBS spb_core LABELS apps)
 target_include_directories(apps_cli_helpers_test PRIVATE ${PROJECT_SOURCE_DIR}/apps)

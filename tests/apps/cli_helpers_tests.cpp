@@ -1,6 +1,7 @@
 // The spb program's shared helpers, in-process: the strict number parser reads back every
 // double it is given in %.17g and refuses what is not plain decimal; printable() never lets a
-// control byte through, keeps text that needs no escaping, and stays within its bound.
+// control byte through, keeps text that needs no escaping, and stays within its bound; the
+// plots' unit choice shows every magnitude as a number from 1 to 1000 where one exists.
 // Seeded random inputs.
 
 #include <gtest/gtest.h>
@@ -12,6 +13,7 @@
 #include <random>
 #include <string>
 
+#include "spb/gnuplot.hpp"
 #include "spb/printable.hpp"
 #include "spb/strict_number.hpp"
 
@@ -90,6 +92,49 @@ TEST(Printable, KeepsPlainTextAndEscapesTheRest) {
   EXPECT_EQ(spb::app::printable("\xEF\xBB\xBFt\xE2\x80\xAE\xC2\x9B\xFF"), "\\u{FEFF}t\\u{202E}\\u{009B}\\xFF");
   EXPECT_EQ(spb::app::in_quotes("bob's"), "'bob\\'s'");
   EXPECT_EQ(spb::app::printable(std::string(100, 'a'), 10), "aaaaaaaaaa... (100 bytes)");
+}
+
+}  // namespace
+
+namespace {
+
+using spb::app::Quantity;
+using spb::app::unit_for;
+
+TEST(UnitFor, NamesTheUnitAtEachBoundary) {
+  const struct {
+    Quantity q;
+    double largest;
+    double scale;
+    const char* name;
+  } cases[] = {
+      {Quantity::Length, 1.0, 1.0, "m"},        {Quantity::Length, 0.999, 1e3, "mm"},
+      {Quantity::Length, 1e-3, 1e3, "mm"},      {Quantity::Length, 9.99e-4, 1e6, "µm"},
+      {Quantity::Length, 1e-9, 1e6, "µm"},      {Quantity::Length, 450.0, 1.0, "m"},
+      {Quantity::Angle, 0.02, 1e3, "mrad"},     {Quantity::Angle, 3.1, 1.0, "rad"},
+      {Quantity::Angle, 5e-5, 1e6, "µrad"},     {Quantity::Time, 2.5, 1.0, "s"},
+      {Quantity::Time, 0.5, 1e3, "ms"},         {Quantity::Time, 7.3e-5, 1e6, "µs"},
+      {Quantity::Length, 0.0, 1.0, "m"},        {Quantity::Angle, -1.0, 1.0, "rad"},
+      {Quantity::Time, std::nan(""), 1.0, "s"}, {Quantity::Time, std::numeric_limits<double>::infinity(), 1.0, "s"},
+  };
+  for (const auto& c : cases) {
+    const auto u = unit_for(c.q, c.largest);
+    EXPECT_EQ(u.scale, c.scale) << c.largest;
+    EXPECT_STREQ(u.name, c.name) << c.largest;
+  }
+}
+
+TEST(UnitFor, ShowsEveryMagnitudeFromAMicroToAThousandAsOneToAThousand) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> exponent(-6.0, 3.0);
+  for (int i = 0; i < 20000; ++i) {
+    const double largest = std::pow(10.0, exponent(rng));
+    for (const Quantity q : {Quantity::Length, Quantity::Angle, Quantity::Time}) {
+      const double shown = largest * unit_for(q, largest).scale;
+      ASSERT_GE(shown, 1.0) << largest;
+      ASSERT_LT(shown, 1000.0) << largest;
+    }
+  }
 }
 
 }  // namespace
