@@ -49,6 +49,15 @@ bool render(const char* command, const std::string& dir, const std::string& scri
   return run_gnuplot(command, dir, script);
 }
 
+bool render_if_available(const char* command, const std::string& dir, const std::string& script) {
+  if (!gnuplot_available()) {
+    std::printf("  plots                gnuplot not found, no pictures (apt-get install gnuplot-nox); %s is written\n",
+                printable(dir + "/" + script, kPathEchoBytes).c_str());
+    return true;
+  }
+  return run_gnuplot(command, dir, script);
+}
+
 AxisUnit unit_for(Quantity quantity, double largest) {
   static constexpr const char* kNames[3][3] = {{"m", "mm", "µm"}, {"rad", "mrad", "µrad"}, {"s", "ms", "µs"}};
   const auto& names = kNames[static_cast<int>(quantity)];
@@ -95,6 +104,7 @@ void begin_figure(const Figure& f, const char* png, int width, int height) {
                width, height, png);
   for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(f.gp, "set linetype %d lc rgb '%s' lw 2 pt 7\n", i + 1, kJointColours[i]);
   for (int i = 0; i < 3; ++i) std::fprintf(f.gp, "set linetype %d lc rgb '%s' lw 2 pt 7\n", 11 + i, kAxisColours[i]);
+  std::fputs("set linetype 14 lc rgb '#404040' lw 2 pt 7\n", f.gp);
 }
 
 void write_frames(std::FILE* out, const std::vector<Pose<double>>& poses, double axis_length) {
@@ -113,7 +123,7 @@ void plot_path_3d(const Figure& f, const DataColumns& path, int ref, int actual,
   const double s = length.scale;
   std::fprintf(f.gp,
                "set title '%s: tool path, orientation frames %s (x red, y green, z blue)'\n"
-               "set view 62,35\nset view equal xyz\nset xyplane relative 0\n"
+               "set view 62,35,1.45\nset view equal xyz\nset xyplane relative 0\n"
                "set xlabel 'x (%s)'\nset ylabel 'y (%s)'\nset zlabel 'z (%s)' rotate parallel\n"
                "set xtics offset 0,-0.5\nset key below horizontal\nset autoscale xfix\n",
                f.name.c_str(), frames_note.c_str(), length.name, length.name, length.name);
@@ -134,22 +144,40 @@ void plot_path_3d(const Figure& f, const DataColumns& path, int ref, int actual,
                frames.c_str(), scaled(1, s).c_str(), scaled(2, s).c_str(), scaled(3, s).c_str());
 }
 
-void plot_position_tracking(const Figure& f, const DataColumns& d, int ref, int actual, const AxisUnit& length) {
-  begin_figure(f, "position.png", 1000, 900);
-  std::fprintf(f.gp, "set multiplot layout 3,1 title '%s: flange position, reference (line) and actual (dots)'\n",
-               f.name.c_str());
+void plot_tracking(const Figure& f, const DataColumns& d, const char* png, const std::string& what, int count,
+                   const char* const* names, int ref, int actual, const AxisUnit& unit) {
+  begin_figure(f, png, 1000, count > 3 ? 1100 : 900);
+  std::fprintf(f.gp, "set multiplot layout %d,1 title '%s: %s, reference (line) and actual (dots)'\n", count,
+               f.name.c_str(), what.c_str());
   panel_margins(f, 22);
   std::fprintf(f.gp, "set key outside right top vertical\n");
-  for (int axis = 0; axis < 3; ++axis) {
-    if (axis == 2) time_label(f);
+  for (int k = 0; k < count; ++k) {
+    if (k == count - 1) time_label(f);
+    const int lt = k < 3 ? 11 + k : 14;
+    if (unit.name[0] != '\0') {
+      std::fprintf(f.gp, "set ylabel '%s (%s)'\n", names[k], unit.name);
+    } else {
+      std::fprintf(f.gp, "set ylabel '%s'\n", names[k]);
+    }
+    std::string actual_value = scaled(actual + k, unit.scale);
+    if (count == 4) {
+      // A quaternion: q and -q are the same orientation; the actual one is drawn on the
+      // reference's side (positive dot product), so that a sign flip is not read as an error.
+      char flip[160];
+      std::snprintf(flip, sizeof flip, "(($%d*$%d + $%d*$%d + $%d*$%d + $%d*$%d) < 0 ? -$%d : $%d)", ref, actual, ref + 1,
+                    actual + 1, ref + 2, actual + 2, ref + 3, actual + 3, actual + k, actual + k);
+      actual_value = flip;
+    }
     std::fprintf(f.gp,
-                 "set ylabel '%s (%s)'\nplot '%s' u %s:%s w l lt %d t '%s reference', '%s' every %d u %s:%s w p pt 7 "
-                 "ps 0.5 lt %d t '%s actual'\n",
-                 kAxisNames[axis], length.name, d.file.c_str(), time_axis(f, d).c_str(),
-                 scaled(ref + axis, length.scale).c_str(), 11 + axis, kAxisNames[axis], d.file.c_str(), d.every,
-                 time_axis(f, d).c_str(), scaled(actual + axis, length.scale).c_str(), 11 + axis, kAxisNames[axis]);
+                 "plot '%s' u %s:%s w l lt %d t '%s reference', '%s' every %d u %s:%s w p pt 7 ps 0.5 lt %d t '%s actual'\n",
+                 d.file.c_str(), time_axis(f, d).c_str(), scaled(ref + k, unit.scale).c_str(), lt, names[k],
+                 d.file.c_str(), d.every, time_axis(f, d).c_str(), actual_value.c_str(), lt, names[k]);
   }
   std::fputs("unset multiplot\n", f.gp);
+}
+
+void plot_position_tracking(const Figure& f, const DataColumns& d, int ref, int actual, const AxisUnit& length) {
+  plot_tracking(f, d, "position.png", "flange position", 3, kAxisNames, ref, actual, length);
 }
 
 void plot_tracking_error(const Figure& f, const DataColumns& d, int position, int orientation, const AxisUnit& length,
@@ -183,10 +211,11 @@ void plot_joint_positions(const Figure& f, const DataColumns& d, int phi, const 
   std::fputs("unset multiplot\n", f.gp);
 }
 
-void plot_velocity_share(const Figure& f, const DataColumns& d, int first, const double (&factor)[kLwa4dDofs],
-                         bool signed_values, const std::string& what) {
-  begin_figure(f, "joint_velocity_share.png", 1000, 640);
-  std::fprintf(f.gp, "set title '%s: %s'\nset ylabel 'share of the velocity limit (%%)'\n", f.name.c_str(), what.c_str());
+void plot_joint_share(const Figure& f, const DataColumns& d, const char* png, int first,
+                      const double (&factor)[kLwa4dDofs], bool signed_values, const char* quantity,
+                      const std::string& what) {
+  begin_figure(f, png, 1000, 640);
+  std::fprintf(f.gp, "set title '%s: %s'\nset ylabel 'share of the %s limit (%%)'\n", f.name.c_str(), what.c_str(), quantity);
   time_label(f);
   std::fprintf(f.gp, "set yrange [%s:110<*]\nplot ", signed_values ? "*<-110" : "0");
   for (int i = 0; i < kLwa4dDofs; ++i) {
@@ -208,13 +237,14 @@ void plot_singular_value(const Figure& f, const DataColumns& d, int column, doub
                d.file.c_str(), time_axis(f, d).c_str(), column, s_min, kLimitStyle, s_min);
 }
 
-void plot_speed_factor(const Figure& f, const DataColumns& d, int sigma, int limiting) {
+void plot_speed_factor(const Figure& f, const DataColumns& d, int sigma, int limiting, const std::string& note) {
   begin_figure(f, "speed_factor.png", 1000, limiting > 0 ? 760 : 560);
   if (limiting > 0) {
-    std::fprintf(f.gp, "set multiplot layout 2,1 title '%s: speed factor and the joint that limits it'\n", f.name.c_str());
+    std::fprintf(f.gp, "set multiplot layout 2,1 title '%s: speed factor and the joint that limits it%s'\n",
+                 f.name.c_str(), note.c_str());
     panel_margins(f, 4);
   } else {
-    std::fprintf(f.gp, "set title '%s: speed factor (no joint limited it)'\n", f.name.c_str());
+    std::fprintf(f.gp, "set title '%s: speed factor%s'\n", f.name.c_str(), note.c_str());
     time_label(f);
   }
   std::fprintf(f.gp, "unset key\nset ylabel 'sigma = d(tau)/dt'\nset yrange [0:1.05]\n"

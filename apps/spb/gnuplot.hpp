@@ -75,8 +75,14 @@ void plot_path_3d(const Figure& f, const DataColumns& path, int ref, int actual,
 /// axes in world coordinates, each `axis_length` (m) long.
 void write_frames(std::FILE* out, const std::vector<Pose<double>>& poses, double axis_length);
 
-/// Position against reference, one panel per axis: reference x, y, z (columns ref..ref+2) as
-/// lines, actual (actual..actual+2) as markers of the same colour.
+/// Reference against actual, one panel per component (`count` of 3 or 4, named `names`):
+/// reference (columns ref..) as lines, actual (actual..) as markers of the same colour. With
+/// 4 components (a quaternion qw,qx,qy,qz) the actual one is drawn with the sign that puts it
+/// on the reference's side.
+void plot_tracking(const Figure& f, const DataColumns& d, const char* png, const std::string& what, int count,
+                   const char* const* names, int ref, int actual, const AxisUnit& unit);
+
+/// plot_tracking() of the flange position x, y, z to position.png.
 void plot_position_tracking(const Figure& f, const DataColumns& d, int ref, int actual, const AxisUnit& length);
 
 /// Tracking error: position (column `position`, m) and orientation (`orientation`, rad) in two
@@ -88,23 +94,29 @@ void plot_tracking_error(const Figure& f, const DataColumns& d, int position, in
 /// dashed lines.
 void plot_joint_positions(const Figure& f, const DataColumns& d, int phi, const JointLimits<kLwa4dDofs, double>& limits);
 
-/// Each joint's velocity (columns first..first+6) as a share of its limit in %: the value
-/// times factor[i] (100 / limit for rad/s, 100 for a share), with +-100 % as dashed lines
-/// (`signed_values`: also -100 %).
-void plot_velocity_share(const Figure& f, const DataColumns& d, int first, const double (&factor)[kLwa4dDofs],
-                         bool signed_values, const std::string& what);
+/// Each joint's `quantity` ("velocity", "acceleration"; columns first..first+6) as a share of
+/// its limit in %, to `png`: the value times factor[i] (100 / limit for a value in SI units, 100
+/// for a share), with 100 % (and with `signed_values` -100 %) as dashed lines.
+void plot_joint_share(const Figure& f, const DataColumns& d, const char* png, int first,
+                      const double (&factor)[kLwa4dDofs], bool signed_values, const char* quantity,
+                      const std::string& what);
 
 /// The smallest singular value of the Jacobian (column `column`) with the damping threshold
 /// s_min as a dashed line.
 void plot_singular_value(const Figure& f, const DataColumns& d, int column, double s_min);
 
 /// The speed factor sigma (column `sigma`) and, when `limiting` > 0, the joint that limits it
-/// (column `limiting`, 1-7, 0 none) in a panel below; pass 0 when no joint ever limited it
-/// (the title then says so, rather than an empty panel).
-void plot_speed_factor(const Figure& f, const DataColumns& d, int sigma, int limiting);
+/// (column `limiting`, 1-7, 0 none) in a panel below (pass 0 when no joint ever limited it: no
+/// empty panel). `note` ends the title.
+void plot_speed_factor(const Figure& f, const DataColumns& d, int sigma, int limiting, const std::string& note);
 
 /// Renders DIR/SCRIPT: when gnuplot is missing, one line on stderr ("spb COMMAND: gnuplot not
-/// found: ...; apt-get install gnuplot-nox ...") and false; else run_gnuplot().
+/// found, ... (apt-get install gnuplot-nox) ...") and false; else run_gnuplot().
 bool render(const char* command, const std::string& dir, const std::string& script);
+
+/// For commands whose pictures come with a report (spb sim, spb check): when gnuplot is
+/// missing, one note on stdout naming the fix and the script written, and true; else
+/// run_gnuplot().
+bool render_if_available(const char* command, const std::string& dir, const std::string& script);
 
 }  // namespace spb::app

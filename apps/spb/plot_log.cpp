@@ -426,9 +426,10 @@ int plot_main(int argc, char** argv) {
   plot_joint_positions(f, joints, 2, limits);
   double factor[kLwa4dDofs];
   for (int i = 0; i < kLwa4dDofs; ++i) factor[i] = 100.0 / limits.velocity(i);
-  plot_velocity_share(f, joints, 9, factor, true, "joint velocity commands as a share of their limits");
+  plot_joint_share(f, joints, "joint_velocity_share.png", 9, factor, true, "velocity",
+                   "joint velocity commands as a share of their limits");
   plot_singular_value(f, joints, 18, WorkspaceControllerConfig<double>{}.s_min);
-  plot_speed_factor(f, joints, 16, limited ? 17 : 0);
+  plot_speed_factor(f, joints, 16, limited ? 17 : 0, limited ? "" : " (no joint limited it)");
 
   const double p50 = quantile(jitter, 0.5);
   const double p99 = quantile(jitter, 0.99);

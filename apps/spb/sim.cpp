@@ -60,7 +60,11 @@ Options:
                 tracking cycle feeds forward; docs/c2-blends.md)
   --out DIR     write DIR/trajectory.csv (reference and actual pose and twist per cycle),
                 DIR/joints.csv (joint positions, velocity and acceleration commands, speed
-                factor) and PNG plots (gnuplot)
+                factor, smallest singular value), DIR/frames.csv (the waypoints' frames) and
+                PNG plots drawn by gnuplot from DIR/plots.gp (README "Plots"): path_3d,
+                position, orientation, linear_velocity, angular_velocity, tracking_error,
+                joint_positions, joint_velocity_share, joint_acceleration_share,
+                singular_value, speed_factor
   --lag TAU     first-order velocity lag of the simulated drives (s, default 0)
   --noise SIGMA joint position measurement noise (rad, default 0)
   --seed N      noise seed (default 1)
@@ -203,6 +207,7 @@ struct Record {
   SpeedLimit limit;
   int limiting_joint;
   TrackingState state;
+  double min_singular;
 };
 
 struct Summary {
@@ -223,6 +228,9 @@ struct Summary {
   long damped = 0;
   int joint_past_limit = -1;
   double worst_excursion = 0.0;
+  // The box around the reference and actual flange positions (m), for the plots' units.
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300);
+  Eigen::Vector3d hi = Eigen::Vector3d::Constant(-1e300);
   // Per-cycle compute time: 10 ns bins up to 1 ms, exact maximum (memory independent of the
   // duration).
   std::unique_ptr<LatencyHistogram<100000>> compute =
@@ -231,10 +239,12 @@ struct Summary {
 
 // The files of --out: CSV records streamed from the first cycle, the gnuplot script and the
 // plots written at the end.
-constexpr const char* kOutputNames[] = {"trajectory.csv",      "joints.csv",          "plots.gp",
-                                        "orientation.png",     "translation.png",     "angular_velocity.png",
-                                        "linear_velocity.png", "joint_positions.png", "joint_velocities.png",
-                                        "joint_accelerations.png", "tracking_error.png", "speed_factor.png"};
+constexpr const char* kOutputNames[] = {"trajectory.csv",  "joints.csv",           "frames.csv",
+                                        "plots.gp",        "path_3d.png",          "position.png",
+                                        "orientation.png", "linear_velocity.png",  "angular_velocity.png",
+                                        "tracking_error.png", "joint_positions.png", "joint_velocity_share.png",
+                                        "joint_acceleration_share.png", "singular_value.png", "speed_factor.png"};
+constexpr std::size_t kFirstPicture = 4;  // kOutputNames from here on are the PNG files
 
 struct SimOutputs {
   AtomicOutputFile trajectory;
@@ -269,7 +279,7 @@ int open_outputs(const SimOptions& opt, SimOutputs& out) {
              "ref_wz,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,position_error,orientation_error\n",
              traj);
   std::fputs("t,phi1,phi2,phi3,phi4,phi5,phi6,phi7,dphi1,dphi2,dphi3,dphi4,dphi5,dphi6,dphi7,"
-             "ddphi1,ddphi2,ddphi3,ddphi4,ddphi5,ddphi6,ddphi7,tau,sigma,limit,limiting_joint,state\n",
+             "ddphi1,ddphi2,ddphi3,ddphi4,ddphi5,ddphi6,ddphi7,tau,sigma,limit,limiting_joint,state,min_singular\n",
              joints);
   return -1;
 }
@@ -289,86 +299,75 @@ void write_record(const Record& r, std::FILE* traj, std::FILE* joints) {
   for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(joints, ",%.12g", r.phi(i));
   for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(joints, ",%.12g", r.dphi(i));
   for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(joints, ",%.12g", r.ddphi(i));
-  std::fprintf(joints, ",%.9f,%.9f,%d,%d,%d\n", r.tau, r.sigma, static_cast<int>(r.limit), r.limiting_joint + 1,
-               static_cast<int>(r.state));
+  std::fprintf(joints, ",%.9f,%.9f,%d,%d,%d,%.9g\n", r.tau, r.sigma, static_cast<int>(r.limit), r.limiting_joint + 1,
+               static_cast<int>(r.state), r.min_singular);
 }
 
-// Writes DIR/plots.gp and runs gnuplot on it. Returns true, or false after one line on stderr.
-bool write_plots(const std::string& dir, const std::string& name) {
-  const std::string title = gnuplot_text(name);
+// Writes DIR/frames.csv (at the waypoints) and DIR/plots.gp and runs gnuplot on it. Returns
+// true, or false after one line on stderr.
+bool write_plots(const std::string& dir, const std::string& name, const TaskTrajectory& trajectory, const Summary& sum,
+                 long cycles, double s_min) {
+  AtomicOutputFile frames;
   AtomicOutputFile script;
   std::string error;
-  if (!script.open(dir + "/plots.gp", error)) {
+  if (!frames.open(dir + "/frames.csv", error) || !script.open(dir + "/plots.gp", error)) {
     std::fprintf(stderr, "spb sim: %s\n", error.c_str());
     return false;
   }
-  std::FILE* gp = script.file();
+  std::vector<Pose<double>> poses;
+  Eigen::Vector3d lo = sum.lo;
+  Eigen::Vector3d hi = sum.hi;
+  for (int i = 0; i < trajectory.size(); ++i) {
+    Pose<double> p;
+    p.x = trajectory.waypoint(i).x;
+    p.q = trajectory.waypoint(i).q;
+    poses.push_back(p);
+    lo = lo.cwiseMin(p.x);
+    hi = hi.cwiseMax(p.x);
+  }
+  write_frames(frames.file(), poses, std::max(0.08 * (hi - lo).maxCoeff(), 0.005));
+  Figure f;
+  f.gp = script.file();
+  f.name = gnuplot_text(name);
+  const double t0 = trajectory.start_time();
+  f.time = unit_for(Quantity::Time, std::max(std::abs(t0), std::abs(t0 + static_cast<double>(cycles) * kPeriod)));
   const auto limits = lwa4d_limits<double>();
-  std::fprintf(gp,
-               "set datafile separator ','\nset terminal pngcairo size 1000,600 noenhanced\n"
-               "set grid\nset key outside right\nset xlabel 't (s)'\n"
-               "traj = 'trajectory.csv'\njoints = 'joints.csv'\n");
-  std::fprintf(gp,
-               "set output 'orientation.png'\nset title '%s: workspace orientation, reference quaternion'\n"
-               "set ylabel 'q'\nplot traj u 1:5 w l lw 2 t 'qw', traj u 1:6 w l lw 2 t 'qx', "
-               "traj u 1:7 w l lw 2 t 'qy', traj u 1:8 w l lw 2 t 'qz'\n",
-               title.c_str());
-  std::fprintf(gp,
-               "set output 'linear_velocity.png'\nset title '%s: workspace translational velocity "
-               "(lines reference, dots actual)'\nset ylabel 'v (m/s)'\n"
-               "plot traj u 1:9 w l lw 2 t 'ref vx', traj u 1:10 w l lw 2 t 'ref vy', "
-               "traj u 1:11 w l lw 2 t 'ref vz', traj every 50 u 1:22 w p pt 7 ps 0.4 t 'vx', "
-               "traj every 50 u 1:23 w p pt 7 ps 0.4 t 'vy', traj every 50 u 1:24 w p pt 7 ps 0.4 t 'vz'\n",
-               title.c_str());
-  std::fprintf(gp,
-               "set output 'angular_velocity.png'\nset title '%s: workspace angular velocity "
-               "(world frame; lines reference, dots actual)'\nset ylabel 'omega (rad/s)'\n"
-               "plot traj u 1:12 w l lw 2 t 'ref wx', traj u 1:13 w l lw 2 t 'ref wy', "
-               "traj u 1:14 w l lw 2 t 'ref wz', traj every 50 u 1:25 w p pt 7 ps 0.4 t 'wx', "
-               "traj every 50 u 1:26 w p pt 7 ps 0.4 t 'wy', traj every 50 u 1:27 w p pt 7 ps 0.4 t 'wz'\n",
-               title.c_str());
-  std::fprintf(gp,
-               "set output 'translation.png'\nset title '%s: workspace translation (lines reference, "
-               "dots actual)'\nset ylabel 'x (m)'\n"
-               "plot traj u 1:2 w l lw 2 t 'ref x', traj u 1:3 w l lw 2 t 'ref y', "
-               "traj u 1:4 w l lw 2 t 'ref z', traj every 50 u 1:15 w p pt 7 ps 0.4 t 'x', "
-               "traj every 50 u 1:16 w p pt 7 ps 0.4 t 'y', traj every 50 u 1:17 w p pt 7 ps 0.4 t 'z'\n",
-               title.c_str());
-  std::fprintf(gp, "set output 'joint_positions.png'\nset title '%s: joint positions'\nset ylabel 'phi (rad)'\nplot ",
-               title.c_str());
-  for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(gp, "%sjoints u 1:%d w l lw 2 t 'joint %d'", i ? ", " : "", 2 + i, i + 1);
-  std::fprintf(gp, "\nset output 'joint_velocities.png'\nset title '%s: joint velocity commands "
-               "(limits: +-%.3f rad/s joints 1-2, %.3f joints 3-4, %.3f joint 5, %.3f joints 6-7)'\n"
-               "set ylabel 'dphi/dt (rad/s)'\nplot ",
-               title.c_str(), limits.velocity(0), limits.velocity(2), limits.velocity(4), limits.velocity(5));
-  for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(gp, "%sjoints u 1:%d w l lw 2 t 'joint %d'", i ? ", " : "", 9 + i, i + 1);
-  // The joint acceleration commands: steps at the parabolic profile's blend boundaries (cut to
-  // ramps by the jerk limit), smooth with --profile c2.
-  std::fprintf(gp, "\nset output 'joint_accelerations.png'\nset title '%s: joint acceleration commands "
-               "(limits +-%.2f, %.2f, %.2f, %.2f rad/s^2: joints 1-2, 3-4, 5, 6-7)'\n"
-               "set ylabel 'd2phi/dt2 (rad/s^2)'\nplot ",
-               title.c_str(), limits.acceleration(0), limits.acceleration(2), limits.acceleration(4),
-               limits.acceleration(5));
-  for (int i = 0; i < kLwa4dDofs; ++i) std::fprintf(gp, "%sjoints u 1:%d w l lw 2 t 'joint %d'", i ? ", " : "", 16 + i, i + 1);
-  std::fprintf(gp,
-               "\nset output 'tracking_error.png'\nset title '%s: tracking error'\n"
-               "set ylabel 'position error (mm)'\nset y2label 'orientation error (mrad)'\n"
-               "set ytics nomirror\nset y2tics\n"
-               "plot traj u 1:($28*1000) w l lw 2 axes x1y1 t 'position |x - x_r| (mm)', "
-               "traj u 1:($29*1000) w l lw 2 axes x1y2 t 'orientation angle (mrad)'\n",
-               title.c_str());
-  std::fprintf(gp,
-               "set output 'speed_factor.png'\nset title '%s: speed factor sigma and the joint that limits it'\n"
-               "set ylabel 'sigma'\nset y2label 'limiting joint (0: none)'\nset yrange [0:1.05]\n"
-               "set y2range [0:8]\nset ytics nomirror\nset y2tics 1\n"
-               "plot joints u 1:24 w l lw 2 axes x1y1 t 'sigma = d(tau)/dt', "
-               "joints u 1:26 w p pt 7 ps 0.3 axes x1y2 t 'limiting joint'\n",
-               title.c_str());
-  if (!script.commit(error)) {
+  const DataColumns traj{"trajectory.csv", 1, static_cast<int>(std::max(1L, cycles / 150))};
+  const DataColumns joints{"joints.csv", 1, 1};
+  const AxisUnit length = unit_for(Quantity::Length, std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff()));
+  std::fprintf(f.gp, "# spb sim %s: gnuplot plots.gp in this folder draws the pictures\n", f.name.c_str());
+  plot_path_3d(f, traj, 2, 15, "frames.csv", length, "at the waypoints (numbered)");
+  plot_position_tracking(f, traj, 2, 15, length);
+  static constexpr const char* kQuaternion[] = {"qw", "qx", "qy", "qz"};
+  plot_tracking(f, traj, "orientation.png", "flange orientation quaternion", 4, kQuaternion, 5, 18, AxisUnit{1.0, ""});
+  static constexpr const char* kLinear[] = {"vx", "vy", "vz"};
+  plot_tracking(f, traj, "linear_velocity.png", "flange velocity", 3, kLinear, 9, 22, AxisUnit{1.0, "m/s"});
+  static constexpr const char* kAngular[] = {"wx", "wy", "wz"};
+  plot_tracking(f, traj, "angular_velocity.png", "flange angular velocity (world frame)", 3, kAngular, 12, 25,
+                AxisUnit{1.0, "rad/s"});
+  plot_tracking_error(f, traj, 28, 29, unit_for(Quantity::Length, sum.max_position),
+                      unit_for(Quantity::Angle, sum.max_orientation));
+  plot_joint_positions(f, joints, 2, limits);
+  double velocity[kLwa4dDofs];
+  double acceleration[kLwa4dDofs];
+  for (int i = 0; i < kLwa4dDofs; ++i) {
+    velocity[i] = 100.0 / limits.velocity(i);
+    acceleration[i] = 100.0 / limits.acceleration(i);
+  }
+  plot_joint_share(f, joints, "joint_velocity_share.png", 9, velocity, true, "velocity",
+                   "joint velocity commands as a share of their limits");
+  // Steps at the parabolic profile's blend boundaries (cut to ramps by the jerk limit), smooth
+  // with --profile c2.
+  plot_joint_share(f, joints, "joint_acceleration_share.png", 16, acceleration, true, "acceleration",
+                   "joint acceleration commands as a share of their limits");
+  plot_singular_value(f, joints, 28, s_min);
+  plot_speed_factor(f, joints, 24, sum.limited_cycles > 0 ? 26 : 0,
+                    sum.limited_cycles > 0 ? "" : " (no joint limited it)");
+  if (!frames.commit(error) || !script.commit(error)) {
     std::fprintf(stderr, "spb sim: %s\n", error.c_str());
     return false;
   }
-  return run_gnuplot("sim", dir, "plots.gp");
+  return render_if_available("sim", dir, "plots.gp");
 }
 
 }  // namespace
@@ -418,10 +417,13 @@ int sim_main(int argc, char** argv) {
     const double oe = rotation_vector<double>(actual.q * out.reference.q.conjugate()).norm();
     if (!opt.out.empty()) {
       write_record({t0 + t, out.reference, actual, twist.head<3>(), twist.tail<3>(), pe, oe, phi, out.velocity,
-                    out.acceleration, out.clock_time, out.sigma, out.limit, out.limiting_joint, out.state},
+                    out.acceleration, out.clock_time, out.sigma, out.limit, out.limiting_joint, out.state,
+                    out.min_singular_value},
                    outputs.trajectory.file(), outputs.joints.file());
     }
 
+    sum.lo = sum.lo.cwiseMin(out.reference.x).cwiseMin(actual.x);
+    sum.hi = sum.hi.cwiseMax(out.reference.x).cwiseMax(actual.x);
     sum.max_position = std::max(sum.max_position, pe);
     sum.max_orientation = std::max(sum.max_orientation, oe);
     sum.sum_position2 += pe * pe;
@@ -530,11 +532,9 @@ int sim_main(int argc, char** argv) {
     }
     const std::string dir = printable(opt.out, kPathEchoBytes);
     std::printf("  wrote                %s/trajectory.csv, %s/joints.csv\n", dir.c_str(), dir.c_str());
-    if (!gnuplot_available()) {
-      std::printf("  plots                gnuplot not found: no PNG plots (install gnuplot-nox); CSV written\n");
-    } else {
-      if (!write_plots(opt.out, name)) return 1;
-      for (std::size_t i = 3; i < std::size(kOutputNames); ++i) {
+    if (!write_plots(opt.out, name, *trajectory, sum, cycles, cycle->controller().config().s_min)) return 1;
+    if (gnuplot_available()) {
+      for (std::size_t i = kFirstPicture; i < std::size(kOutputNames); ++i) {
         std::printf("  plot                 %s/%s\n", dir.c_str(), kOutputNames[i]);
       }
     }

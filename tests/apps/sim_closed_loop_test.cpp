@@ -55,16 +55,16 @@ SimRun simulate(const std::string& name, const std::string& args, int status = 0
 constexpr double kDt = 0.001;
 
 // joints.csv: columns 1-7 positions, 8-14 velocity commands, 15-21 their accelerations, then
-// tau, sigma, limit, limiting joint, state. Every value finite; positions, velocities, the
-// velocity change per cycle (acceleration) and its change (jerk) within the limits, from the
-// first cycle on (before it the command is zero).
+// tau, sigma, limit, limiting joint, state, smallest singular value. Every value finite;
+// positions, velocities, the velocity change per cycle (acceleration) and its change (jerk)
+// within the limits, from the first cycle on (before it the command is zero).
 void expect_joints_within_limits(const SimRun& run) {
   const auto limits = spb::lwa4d_limits<double>();
   ASSERT_FALSE(run.joints.empty());
   std::vector<double> v(7, 0.0);
   std::vector<double> a(7, 0.0);
   for (const auto& row : run.joints) {
-    ASSERT_EQ(row.size(), 27u);
+    ASSERT_EQ(row.size(), 28u);
     for (int i = 0; i < 7; ++i) {
       const auto c = static_cast<std::size_t>(i);
       const double phi = row[1 + c];
