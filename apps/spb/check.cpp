@@ -10,6 +10,7 @@
 #include <iterator>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "spb/atomic_output_file.hpp"
 #include "spb/commands.hpp"
@@ -48,7 +49,9 @@ Options:
   --min-singular S  a smallest singular value below S is a problem (default 0: reported only)
   --out DIR         write DIR/check.csv (per cycle on the path: times, speed factor, each
                     joint's velocity and acceleration need as a share of its limit, its
-                    position margin, the smallest singular value) and PNG plots (gnuplot):
+                    position margin, the smallest singular value), path.csv and frames.csv
+                    (the reference path, the waypoints' frames) and PNG plots drawn by
+                    gnuplot from check.gp (README "Plots"): path_3d.png,
                     joint_velocity_need.png, joint_acceleration_need.png (shares against the
                     100 % line), position_margin.png, singular_value.png, speed_factor.png
 
@@ -66,49 +69,81 @@ struct CheckOptions {
   std::string out;
 };
 
-constexpr const char* kCheckOutputs[] = {"check.csv",  "check.gp", "joint_velocity_need.png", "joint_acceleration_need.png",
-                                         "position_margin.png", "singular_value.png", "speed_factor.png"};
+constexpr const char* kCheckOutputs[] = {"check.csv",          "path.csv",
+                                         "frames.csv",         "check.gp",
+                                         "path_3d.png",        "joint_velocity_need.png",
+                                         "joint_acceleration_need.png", "position_margin.png",
+                                         "singular_value.png", "speed_factor.png"};
+constexpr std::size_t kFirstPicture = 4;  // kCheckOutputs from here on are the PNG files
 
-// Writes DIR/check.gp and runs gnuplot on it. Returns true, or false after one line on stderr.
-bool write_check_plots(const std::string& dir, const std::string& name, double s_min) {
-  const std::string title = gnuplot_text(name);
+// Writes DIR/path.csv (the reference position every 10 ms of path time), DIR/frames.csv (at the
+// waypoints) and DIR/check.gp, and runs gnuplot on it. Returns true, or false after one line
+// on stderr.
+bool write_check_plots(const std::string& dir, const std::string& name, const TaskTrajectory& trajectory, double s_min) {
+  AtomicOutputFile path;
+  AtomicOutputFile frames;
   AtomicOutputFile script;
   std::string error;
-  if (!script.open(dir + "/check.gp", error)) {
+  if (!path.open(dir + "/path.csv", error) || !frames.open(dir + "/frames.csv", error) ||
+      !script.open(dir + "/check.gp", error)) {
     std::fprintf(stderr, "spb check: %s\n", error.c_str());
     return false;
   }
-  std::FILE* gp = script.file();
-  std::fprintf(gp,
-               "set datafile separator ','\nset terminal pngcairo size 1000,640 noenhanced\n"
-               "set grid\nset key below horizontal maxcols 4\nset xlabel 'path time (s)'\ndata = 'check.csv'\n");
-  const auto joints = [&](int first_column, const char* scale) {
-    for (int i = 0; i < 7; ++i) {
-      // The same colour for a joint in every plot (line type i + 1).
-      std::fprintf(gp, "%sdata u 2:($%d%s) w l lw 2 lt %d t 'joint %d'", i ? ", " : "", first_column + i, scale, i + 1,
-                   i + 1);
-    }
-  };
-  std::fprintf(gp, "set output 'joint_velocity_need.png'\nset title '%s: joint velocity at the given timing'\n"
-               "set ylabel 'share of the velocity limit (%%)'\nplot 100 w l dt 2 lw 3 lc 'gray40' t 'limit', ", title.c_str());
-  joints(4, "*100");
-  std::fprintf(gp, "\nset output 'joint_acceleration_need.png'\nset title '%s: joint acceleration at the given timing'\n"
-               "set ylabel 'share of the acceleration limit (%%)'\nplot 100 w l dt 2 lw 3 lc 'gray40' t 'limit', ", title.c_str());
-  joints(11, "*100");
-  std::fprintf(gp, "\nset output 'position_margin.png'\nset title '%s: distance of each joint to its nearer position limit'\n"
-               "set ylabel 'margin (rad)'\nset yrange [0:*]\nplot ", title.c_str());
-  joints(18, "");
-  std::fprintf(gp, "\nset output 'singular_value.png'\nset title '%s: smallest singular value of the Jacobian'\n"
-               "set ylabel 'sigma_min'\nplot data u 2:25 w l lw 2 t 'smallest singular value', "
-               "%.6g w l dt 2 lw 3 lc 'gray40' t 'damping threshold s_min'\n", title.c_str(), s_min);
-  std::fprintf(gp, "set output 'speed_factor.png'\nset title '%s: speed factor of the tracking cycle (it keeps 20 %% "
-               "of each velocity limit)'\nset xlabel 'time of the run (s)'\nset ylabel 'sigma = d(tau)/dt'\n"
-               "set yrange [0:1.05]\nplot data u 1:3 w l lw 2 t 'speed factor'\n", title.c_str());
-  if (!script.commit(error)) {
+  const double t0 = trajectory.start_time();
+  const double tn = trajectory.end_time();
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300);
+  Eigen::Vector3d hi = Eigen::Vector3d::Constant(-1e300);
+  std::fputs("t,x,y,z\n", path.file());
+  TrajectoryCursor cursor;
+  const long samples = static_cast<long>(std::ceil((tn - t0) / 0.01));
+  for (long k = 0; k <= samples; ++k) {
+    const double t = std::min(tn, t0 + 0.01 * static_cast<double>(k));
+    const Eigen::Vector3d x = trajectory.evaluate<Eval::Pose>(t, cursor).x;
+    std::fprintf(path.file(), "%.6f,%.9g,%.9g,%.9g\n", t, x.x(), x.y(), x.z());
+    lo = lo.cwiseMin(x);
+    hi = hi.cwiseMax(x);
+  }
+  std::vector<Pose<double>> poses;
+  for (int i = 0; i < trajectory.size(); ++i) {
+    Pose<double> p;
+    p.x = trajectory.waypoint(i).x;
+    p.q = trajectory.waypoint(i).q;
+    poses.push_back(p);
+  }
+  write_frames(frames.file(), poses, std::max(0.08 * (hi - lo).maxCoeff(), 0.005));
+  Figure f;
+  f.gp = script.file();
+  f.name = gnuplot_text(name);
+  f.time = unit_for(Quantity::Time, std::max(std::abs(t0), std::abs(tn)));
+  f.time_label = "path time";
+  std::fprintf(f.gp, "# spb check %s: gnuplot check.gp in this folder draws the pictures\n", f.name.c_str());
+  plot_path_3d(f, DataColumns{"path.csv", 1, 1}, 2, 0, "frames.csv",
+               unit_for(Quantity::Length, std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff())),
+               "at the waypoints (numbered)");
+  const DataColumns data{"check.csv", 2, 1};
+  double percent[kLwa4dDofs];
+  std::fill(std::begin(percent), std::end(percent), 100.0);
+  plot_joint_share(f, data, "joint_velocity_need.png", 4, percent, false, "velocity",
+                   "joint velocity the path needs at its own timing");
+  plot_joint_share(f, data, "joint_acceleration_need.png", 11, percent, false, "acceleration",
+                   "joint acceleration the path needs at its own timing");
+  begin_figure(f, "position_margin.png", 1000, 640);
+  std::fprintf(f.gp, "set title '%s: distance of each joint to its nearer position limit'\n"
+               "set xlabel 'path time (%s)'\nset ylabel 'margin (rad)'\nset yrange [0:*]\nplot ",
+               f.name.c_str(), f.time.name);
+  for (int i = 0; i < kLwa4dDofs; ++i) {
+    std::fprintf(f.gp, "%s'check.csv' u ($2*%.17g):%d w l lt %d t 'joint %d'", i ? ", " : "", f.time.scale, 18 + i, i + 1, i + 1);
+  }
+  std::fprintf(f.gp, "\n");
+  plot_singular_value(f, data, 25, s_min);
+  Figure run = f;
+  run.time_label = "time of the run";
+  plot_speed_factor(run, DataColumns{"check.csv", 1, 1}, 3, 0, " of the tracking cycle (it keeps 20 % of each velocity limit)");
+  if (!path.commit(error) || !frames.commit(error) || !script.commit(error)) {
     std::fprintf(stderr, "spb check: %s\n", error.c_str());
     return false;
   }
-  return run_gnuplot("check", dir, "check.gp");
+  return render_if_available("check", dir, "check.gp");
 }
 
 int parse_options(int argc, char** argv, CheckOptions& opt) {
@@ -312,11 +347,9 @@ int check_main(int argc, char** argv) {
     }
     const std::string dir = printable(opt.out, kPathEchoBytes);
     std::printf("  wrote                %s/check.csv\n", dir.c_str());
-    if (!gnuplot_available()) {
-      std::printf("  plots                gnuplot not found: no PNG plots (install gnuplot-nox); CSV written\n");
-    } else {
-      if (!write_check_plots(opt.out, name, pre.s_min)) return 1;
-      for (std::size_t i = 2; i < std::size(kCheckOutputs); ++i) {
+    if (!write_check_plots(opt.out, name, *trajectory, pre.s_min)) return 1;
+    if (gnuplot_available()) {
+      for (std::size_t i = kFirstPicture; i < std::size(kCheckOutputs); ++i) {
         std::printf("  plot                 %s/%s\n", dir.c_str(), kCheckOutputs[i]);
       }
     }

@@ -111,7 +111,8 @@ Options:
                   (each step that fails is reported once and the run continues)
   --require-rt    like --rt, but any failed step is fatal (exit 1)
   --cpu N         pin the loop to CPU N
-  --log FILE      write one CSV line per cycle (from a non-real-time thread)
+  --log FILE      write one CSV line per cycle (from a non-real-time thread; spb plot FILE
+                  --out DIR draws it)
   --speed F       initial operator speed factor in [0, 1] (default 1)
   --late-cycles N a release more than N periods late stops the run (default 20)
   --max-error M,RAD  tracking error that stops the run on the path as out of reach
