@@ -109,6 +109,8 @@ bool write_check_plots(const std::string& dir, const std::string& name, const Ta
     p.x = trajectory.waypoint(i).x;
     p.q = trajectory.waypoint(i).q;
     poses.push_back(p);
+    lo = lo.cwiseMin(p.x);
+    hi = hi.cwiseMax(p.x);
   }
   write_frames(frames.file(), poses, std::max(0.08 * (hi - lo).maxCoeff(), 0.005));
   Figure f;
@@ -119,7 +121,7 @@ bool write_check_plots(const std::string& dir, const std::string& name, const Ta
   std::fprintf(f.gp, "# spb check %s: gnuplot check.gp in this folder draws the pictures\n", f.name.c_str());
   plot_path_3d(f, DataColumns{"path.csv", 1, 1}, 2, 0, "frames.csv",
                unit_for(Quantity::Length, std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff())),
-               "at the waypoints (numbered)");
+               "at the waypoints (numbered)", lo, hi);
   const DataColumns data{"check.csv", 2, 1};
   double percent[kLwa4dDofs];
   std::fill(std::begin(percent), std::end(percent), 100.0);

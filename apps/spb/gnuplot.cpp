@@ -59,7 +59,11 @@ bool render_if_available(const char* command, const std::string& dir, const std:
 }
 
 AxisUnit unit_for(Quantity quantity, double largest) {
-  static constexpr const char* kNames[3][3] = {{"m", "mm", "µm"}, {"rad", "mrad", "µrad"}, {"s", "ms", "µs"}};
+  static constexpr const char* kNames[5][3] = {{"m", "mm", "µm"},
+                                               {"rad", "mrad", "µrad"},
+                                               {"s", "ms", "µs"},
+                                               {"m/s", "mm/s", "µm/s"},
+                                               {"rad/s", "mrad/s", "µrad/s"}};
   const auto& names = kNames[static_cast<int>(quantity)];
   if (!std::isfinite(largest) || largest <= 0.0 || largest >= 1.0) return {1.0, names[0]};
   if (largest >= 1e-3) return {1e3, names[1]};
@@ -118,9 +122,16 @@ void write_frames(std::FILE* out, const std::vector<Pose<double>>& poses, double
 }
 
 void plot_path_3d(const Figure& f, const DataColumns& path, int ref, int actual, const std::string& frames,
-                  const AxisUnit& length, const std::string& frames_note) {
+                  const AxisUnit& length, const std::string& frames_note, const Eigen::Vector3d& lo,
+                  const Eigen::Vector3d& hi) {
   begin_figure(f, "path_3d.png", 1000, 900);
   const double s = length.scale;
+  const Eigen::Vector3d centre = (lo + hi) / 2.0;
+  const double half = std::max(0.6 * (hi - lo).maxCoeff(), 0.01);  // room for the frames
+  const char* names[3] = {"x", "y", "z"};
+  for (int a = 0; a < 3; ++a) {
+    std::fprintf(f.gp, "set %srange [%.9g:%.9g]\n", names[a], (centre(a) - half) * s, (centre(a) + half) * s);
+  }
   std::fprintf(f.gp,
                "set title '%s: tool path, orientation frames %s (x red, y green, z blue)'\n"
                "set view 62,35,1.45\nset view equal xyz\nset xyplane relative 0\n"

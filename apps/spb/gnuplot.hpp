@@ -30,15 +30,15 @@ bool gnuplot_available();
 bool run_gnuplot(const char* command, const std::string& dir, const std::string& script);
 
 /// The quantity an axis shows, for unit_for().
-enum class Quantity { Length, Angle, Time };
+enum class Quantity { Length, Angle, Time, Speed, AngularSpeed };
 
 /// A unit to show values in: shown value = SI value (m, rad, s) * scale.
 struct AxisUnit {
   double scale = 1.0;
-  const char* name = "";  ///< "m", "mm", "µm", "rad", "mrad", "µrad", "s", "ms", "µs" (UTF-8)
+  const char* name = "";  ///< "m", "mm", "µm", "rad", "mrad", "s", "ms", "µs", "mm/s", ... (UTF-8)
 };
 
-/// The unit in which magnitudes up to `largest` (SI unit, >= 0) read as numbers from 1 to
+/// The unit in which magnitudes up to `largest` (SI unit: m, rad, s, m/s, rad/s) read as numbers from 1 to
 /// 1000: the SI unit from 1 up, milli from 1e-3, micro below; the SI unit when `largest` is 0,
 /// negative or not finite.
 AxisUnit unit_for(Quantity quantity, double largest);
@@ -67,9 +67,11 @@ struct DataColumns {
 /// `actual` > 0, the actual position (markers) from `path`, and at each row of `frames` (from
 /// write_frames()) a small frame of the orientation there: x red, y green, z blue. `length`:
 /// unit of the axes; `frames_note`: what the frames mark (e.g. "at the waypoints"); the
-/// frames are numbered from 1.
+/// frames are numbered from 1. The axes span one cube around the box lo..hi (m), so that a
+/// path in a plane keeps readable ticks at equal scales.
 void plot_path_3d(const Figure& f, const DataColumns& path, int ref, int actual, const std::string& frames,
-                  const AxisUnit& length, const std::string& frames_note);
+                  const AxisUnit& length, const std::string& frames_note, const Eigen::Vector3d& lo,
+                  const Eigen::Vector3d& hi);
 
 /// Writes one row per pose to `out` for plot_path_3d(): x,y,z (m) and the tool's x, y and z
 /// axes in world coordinates, each `axis_length` (m) long.

@@ -418,7 +418,7 @@ int plot_main(int argc, char** argv) {
   const DataColumns joints{"joints.csv", 1, 1};
   if (path_rows > 0) {
     const AxisUnit length = unit_for(Quantity::Length, std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff()));
-    plot_path_3d(f, path, 3, 6, "frames.csv", length, frames_note);
+    plot_path_3d(f, path, 3, 6, "frames.csv", length, frames_note, lo, hi);
     plot_position_tracking(f, path, 3, 6, length);
     plot_tracking_error(f, path, 9, 10, unit_for(Quantity::Length, max_position_error),
                         unit_for(Quantity::Angle, max_orientation_error));
@@ -451,7 +451,8 @@ int plot_main(int argc, char** argv) {
     begin_figure(f, "execution_time.png", 1000, 600);
     std::fprintf(gp, "set title '%s: execution time of the tracking cycle per cycle'\nset ylabel 'execution time (µs)'\n"
                  "set yrange [0:*]\n", f.name.c_str());
-    std::fprintf(gp, "set xlabel '%s (%s)'\n", f.time_label.c_str(), f.time.name);
+    std::fprintf(gp, "set xlabel '%s (%s)'\nset xrange [%.9g:%.9g]\n", f.time_label.c_str(), f.time.name,
+                 t_first * f.time.scale, t_last * f.time.scale);
     std::fprintf(gp,
                  "plot 'timing.csv' skip 1 u ($1*%.17g):3 w p pt 7 ps 0.3 lc rgb '#1f77b4' t 'one cycle', "
                  "%.6g w l lw 2 lc rgb '#2ca02c' t 'p50 %.1f µs', %.6g w l dt 2 lw 2 lc rgb '#ff7f0e' t 'p99 %.1f µs', "

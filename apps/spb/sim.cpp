@@ -231,6 +231,8 @@ struct Summary {
   // The box around the reference and actual flange positions (m), for the plots' units.
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300);
   Eigen::Vector3d hi = Eigen::Vector3d::Constant(-1e300);
+  double max_speed = 0.0;          // largest component of the reference or actual velocity (m/s)
+  double max_angular_speed = 0.0;  // ditto of the angular velocity (rad/s)
   // Per-cycle compute time: 10 ns bins up to 1 ms, exact maximum (memory independent of the
   // duration).
   std::unique_ptr<LatencyHistogram<100000>> compute =
@@ -336,15 +338,16 @@ bool write_plots(const std::string& dir, const std::string& name, const TaskTraj
   const DataColumns joints{"joints.csv", 1, 1};
   const AxisUnit length = unit_for(Quantity::Length, std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff()));
   std::fprintf(f.gp, "# spb sim %s: gnuplot plots.gp in this folder draws the pictures\n", f.name.c_str());
-  plot_path_3d(f, traj, 2, 15, "frames.csv", length, "at the waypoints (numbered)");
+  plot_path_3d(f, traj, 2, 15, "frames.csv", length, "at the waypoints (numbered)", lo, hi);
   plot_position_tracking(f, traj, 2, 15, length);
   static constexpr const char* kQuaternion[] = {"qw", "qx", "qy", "qz"};
   plot_tracking(f, traj, "orientation.png", "flange orientation quaternion", 4, kQuaternion, 5, 18, AxisUnit{1.0, ""});
   static constexpr const char* kLinear[] = {"vx", "vy", "vz"};
-  plot_tracking(f, traj, "linear_velocity.png", "flange velocity", 3, kLinear, 9, 22, AxisUnit{1.0, "m/s"});
+  plot_tracking(f, traj, "linear_velocity.png", "flange velocity", 3, kLinear, 9, 22,
+                unit_for(Quantity::Speed, sum.max_speed));
   static constexpr const char* kAngular[] = {"wx", "wy", "wz"};
   plot_tracking(f, traj, "angular_velocity.png", "flange angular velocity (world frame)", 3, kAngular, 12, 25,
-                AxisUnit{1.0, "rad/s"});
+                unit_for(Quantity::AngularSpeed, sum.max_angular_speed));
   plot_tracking_error(f, traj, 28, 29, unit_for(Quantity::Length, sum.max_position),
                       unit_for(Quantity::Angle, sum.max_orientation));
   plot_joint_positions(f, joints, 2, limits);
@@ -422,6 +425,9 @@ int sim_main(int argc, char** argv) {
                    outputs.trajectory.file(), outputs.joints.file());
     }
 
+    sum.max_speed = std::max({sum.max_speed, out.reference.v.cwiseAbs().maxCoeff(), twist.head<3>().cwiseAbs().maxCoeff()});
+    sum.max_angular_speed = std::max(
+        {sum.max_angular_speed, out.reference.omega.cwiseAbs().maxCoeff(), twist.tail<3>().cwiseAbs().maxCoeff()});
     sum.lo = sum.lo.cwiseMin(out.reference.x).cwiseMin(actual.x);
     sum.hi = sum.hi.cwiseMax(out.reference.x).cwiseMax(actual.x);
     sum.max_position = std::max(sum.max_position, pe);

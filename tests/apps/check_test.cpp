@@ -58,7 +58,7 @@ TEST(Check, OutWritesTheNeedsPerCycleAndThePlots) {
   }
   // The same largest share as the report's table (joint 5's velocity, 83.9 %).
   EXPECT_NEAR(largest, 0.839, 0.001);
-  if (std::system("command -v gnuplot >/dev/null 2>&1") == 0) {
+  if (spb::test::gnuplot_available()) {
     for (const char* png : {"joint_velocity_need.png", "joint_acceleration_need.png", "position_margin.png",
                             "singular_value.png", "speed_factor.png"}) {
       EXPECT_GT(spb::test::read_file(dir + "/" + png).size(), 1000u) << png;

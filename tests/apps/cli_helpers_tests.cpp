@@ -115,6 +115,8 @@ TEST(UnitFor, NamesTheUnitAtEachBoundary) {
       {Quantity::Angle, 5e-5, 1e6, "µrad"},     {Quantity::Time, 2.5, 1.0, "s"},
       {Quantity::Time, 0.5, 1e3, "ms"},         {Quantity::Time, 7.3e-5, 1e6, "µs"},
       {Quantity::Length, 0.0, 1.0, "m"},        {Quantity::Angle, -1.0, 1.0, "rad"},
+      {Quantity::Speed, 0.015, 1e3, "mm/s"},    {Quantity::AngularSpeed, 0.4, 1e3, "mrad/s"},
+      {Quantity::Speed, 1.5, 1.0, "m/s"},       {Quantity::AngularSpeed, 2e-4, 1e6, "µrad/s"},
       {Quantity::Time, std::nan(""), 1.0, "s"}, {Quantity::Time, std::numeric_limits<double>::infinity(), 1.0, "s"},
   };
   for (const auto& c : cases) {
@@ -129,7 +131,7 @@ TEST(UnitFor, ShowsEveryMagnitudeFromAMicroToAThousandAsOneToAThousand) {
   std::uniform_real_distribution<double> exponent(-6.0, 3.0);
   for (int i = 0; i < 20000; ++i) {
     const double largest = std::pow(10.0, exponent(rng));
-    for (const Quantity q : {Quantity::Length, Quantity::Angle, Quantity::Time}) {
+    for (const Quantity q : {Quantity::Length, Quantity::Angle, Quantity::Time, Quantity::Speed, Quantity::AngularSpeed}) {
       const double shown = largest * unit_for(q, largest).scale;
       ASSERT_GE(shown, 1.0) << largest;
       ASSERT_LT(shown, 1000.0) << largest;

@@ -19,6 +19,7 @@
 
 namespace {
 
+using spb::test::gnuplot_available;
 using spb::test::lines;
 using spb::test::read_file;
 using spb::test::run_command;
@@ -30,7 +31,6 @@ using spb::test::write_file;
 std::string fig5() { return std::string(SPB_SOURCE_DIR) + "/examples/fig5.csv"; }
 
 
-bool gnuplot_available() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
 
 // Exit status `status`, one printable line on stderr containing `fragment`.
 void expect_one_line(const spb::test::CommandResult& r, int status, const std::string& fragment, const std::string& what) {

@@ -19,6 +19,7 @@
 
 namespace {
 
+using spb::test::gnuplot_available;
 using spb::test::lines;
 using spb::test::numbers;
 using spb::test::read_file;
@@ -27,7 +28,6 @@ using spb::test::shell_quoted;
 using spb::test::spb_program;
 using spb::test::write_file;
 
-bool gnuplot_available() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
 
 constexpr const char* kPictures[] = {"path_3d.png",         "position.png",       "tracking_error.png",
                                      "joint_positions.png", "joint_velocity_share.png", "singular_value.png",

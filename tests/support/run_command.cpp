@@ -23,6 +23,8 @@ void write_file(const std::string& path, const std::string& text) {
   out << text;
 }
 
+bool gnuplot_available() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
+
 std::string scratch_dir(const std::string& name) {
   // In the test VM the build tree is read-only; SPB_VM_OUT is its writable folder.
   const char* vm_out = std::getenv("SPB_VM_OUT");

@@ -23,6 +23,9 @@ std::string shell_quoted(const std::string& s);
 /// cross-compiled).
 std::string spb_program();
 
+/// True when a gnuplot program is on the PATH (the tests of pictures need it).
+bool gnuplot_available();
+
 /// A fresh empty scratch folder under the build tree, named after `name`.
 std::string scratch_dir(const std::string& name);
 
