@@ -134,7 +134,7 @@ void plot_path_3d(const Figure& f, const DataColumns& path, int ref, int actual,
   }
   std::fprintf(f.gp,
                "set title '%s: tool path, orientation frames %s (x red, y green, z blue)'\n"
-               "set view 62,35,1.45\nset view equal xyz\nset xyplane relative 0\n"
+               "set view 62,35,1.0\nset view equal xyz\nset xyplane relative 0\n"
                "set xlabel 'x (%s)'\nset ylabel 'y (%s)'\nset zlabel 'z (%s)' rotate parallel\n"
                "set xtics offset 0,-0.5\nset key below horizontal\nset autoscale xfix\n",
                f.name.c_str(), frames_note.c_str(), length.name, length.name, length.name);
