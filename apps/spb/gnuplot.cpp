@@ -207,7 +207,7 @@ void plot_tracking_error(const Figure& f, const DataColumns& d, int position, in
 void plot_joint_positions(const Figure& f, const DataColumns& d, int phi, const JointLimits<kLwa4dDofs, double>& limits) {
   begin_figure(f, "joint_positions.png", 1000, 1100);
   std::fprintf(f.gp, "set multiplot layout 4,2 title '%s: joint positions (line) within their limits (dashed)'\n"
-               "unset key\nset ylabel 'rad'\n", f.name.c_str());
+               "unset key\nset ylabel 'rad'\nset ytics 1\n", f.name.c_str());
   for (int i = 0; i < kLwa4dDofs; ++i) {
     const double lo = limits.lower(i);
     const double hi = limits.upper(i);
