@@ -470,6 +470,9 @@ int plot_main(int argc, char** argv) {
   std::printf("spb plot: %s, %ld cycles (%ld on the path), %.3f s\n", log_name.c_str(), rows, path_rows, t_last - t_first);
   std::printf("  wrote                %s/{path,joints,frames,timing,jitter_histogram}.csv, %s/plots.gp\n", shown.c_str(),
               shown.c_str());
+  // Pictures of an earlier plot into this folder would not match the new data.
+  for (const char* png : kPathPictures) std::filesystem::remove(dir + png, ec);
+  for (const char* png : kPictures) std::filesystem::remove(dir + png, ec);
   if (!render("plot", opt.out, "plots.gp")) return 1;
   if (path_rows > 0) {
     for (const char* png : kPathPictures) std::printf("  picture              %s/%s\n", shown.c_str(), png);

@@ -3,8 +3,9 @@
 // files that hold what the log holds: one row per logged cycle, a jitter histogram whose counts
 // add up to the cycles, a path that starts on the first waypoint, orientation frames of the
 // stated length with orthogonal axes. A missing, truncated or garbled log is one line
-// "LOG:LINE: ...", exit 2, and nothing in the output folder; without gnuplot the data files and
-// the script are written and the error names the fix.
+// "LOG:LINE: ...", exit 2, and nothing in the output folder; a quoted log name never runs as
+// gnuplot code; without gnuplot the data files and the script are written and the error names
+// the fix.
 
 #include <gtest/gtest.h>
 
@@ -180,6 +181,19 @@ TEST(Plot, MoveToStartRowsStayOffThePath) {
   EXPECT_EQ(numbers(timing.back()).size(), 3u) << timing.back();
   // Without --task: nine frames along the run.
   EXPECT_EQ(rows_of(out + "/frames.csv").size(), 9u);
+  // A log with no cycle on the path (only the move) draws no path pictures, and those of an
+  // earlier plot into the folder are gone rather than left to contradict the data.
+  std::string move_only;
+  const auto text = lines(read_file(log));
+  for (std::size_t k = 0; k <= moving; ++k) move_only += text[k] + "\n";
+  write_file(dir + "/move.csv", move_only);
+  const auto m = run_command(spb_program() + " plot " + shell_quoted(dir + "/move.csv") + " --out " + shell_quoted(out));
+  EXPECT_EQ(m.exit_status, gnuplot_available() ? 0 : 1) << m.out << m.err;
+  EXPECT_EQ(rows_of(out + "/path.csv").size(), 0u);
+  EXPECT_EQ(rows_of(out + "/joints.csv").size(), moving);
+  EXPECT_FALSE(std::filesystem::exists(out + "/path_3d.png"));
+  EXPECT_FALSE(std::filesystem::exists(out + "/execution_time.png"));
+  if (gnuplot_available()) expect_png(out + "/joint_positions.png");
 }
 
 TEST(Plot, BadLogsAreOneLineWithTheirLineAndWriteNothing) {
@@ -238,6 +252,17 @@ TEST(Plot, BadLogsAreOneLineWithTheirLineAndWriteNothing) {
   write_file(dir + "/out/path.csv", "old\n");
   expect_one_line(plot(dir + "/cut.csv"), 2, "cut.csv:11: ");
   EXPECT_EQ(read_file(dir + "/out/path.csv"), "old\n");
+  // A log name with quotes reaches gnuplot as text, never as code.
+  if (gnuplot_available()) {
+    const std::string name = "x'; system \"touch pwned\"; print '.csv";
+    std::filesystem::copy_file(log, dir + "/" + name);
+    const auto quoted = run_command("cd " + shell_quoted(dir) + " && " + spb_program() + " plot " + shell_quoted(name) +
+                                    " --out quoted");
+    EXPECT_EQ(quoted.exit_status, 0) << quoted.err;
+    EXPECT_TRUE(std::filesystem::exists(dir + "/quoted/path_3d.png"));
+    EXPECT_FALSE(std::filesystem::exists(dir + "/quoted/pwned"));
+    EXPECT_FALSE(std::filesystem::exists(dir + "/pwned"));
+  }
   // Usage.
   expect_one_line(run_command(spb_program() + " plot " + shell_quoted(log)), 2, "--out");
   expect_one_line(run_command(spb_program() + " plot " + shell_quoted(log) + " --out " + shell_quoted(dir + "/o") +
