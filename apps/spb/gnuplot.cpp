@@ -111,7 +111,22 @@ void begin_figure(const Figure& f, const char* png, int width, int height) {
   std::fputs("set linetype 14 lc rgb '#404040' lw 2 pt 7\n", f.gp);
 }
 
-void write_frames(std::FILE* out, const std::vector<Pose<double>>& poses, double axis_length) {
+std::vector<Pose<double>> waypoint_poses(const TaskTrajectory& trajectory, Eigen::Vector3d& lo, Eigen::Vector3d& hi) {
+  std::vector<Pose<double>> poses;
+  for (int i = 0; i < trajectory.size(); ++i) {
+    Pose<double> p;
+    p.x = trajectory.waypoint(i).x;
+    p.q = trajectory.waypoint(i).q;
+    poses.push_back(p);
+    lo = lo.cwiseMin(p.x);
+    hi = hi.cwiseMax(p.x);
+  }
+  return poses;
+}
+
+void write_frames(std::FILE* out, const std::vector<Pose<double>>& poses, const Eigen::Vector3d& lo,
+                  const Eigen::Vector3d& hi) {
+  const double axis_length = std::max(0.08 * (hi - lo).maxCoeff(), 0.005);
   std::fputs("x,y,z,xx,xy,xz,yx,yy,yz,zx,zy,zz\n", out);
   for (const Pose<double>& p : poses) {
     const Eigen::Matrix3d r = p.q.normalized().toRotationMatrix() * axis_length;

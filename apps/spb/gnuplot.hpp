@@ -12,6 +12,7 @@
 #include "spb/chain.hpp"
 #include "spb/joint_limits.hpp"
 #include "spb/lwa4d.hpp"
+#include "spb/tasks.hpp"
 
 namespace spb::app {
 
@@ -74,8 +75,13 @@ void plot_path_3d(const Figure& f, const DataColumns& path, int ref, int actual,
                   const Eigen::Vector3d& hi);
 
 /// Writes one row per pose to `out` for plot_path_3d(): x,y,z (m) and the tool's x, y and z
-/// axes in world coordinates, each `axis_length` (m) long.
-void write_frames(std::FILE* out, const std::vector<Pose<double>>& poses, double axis_length);
+/// axes in world coordinates, each 8 % of the largest side of the path's box lo..hi (m) long,
+/// at least 5 mm.
+void write_frames(std::FILE* out, const std::vector<Pose<double>>& poses, const Eigen::Vector3d& lo,
+                  const Eigen::Vector3d& hi);
+
+/// The poses of the waypoints of `trajectory`, with the box lo..hi (m) grown to hold them.
+std::vector<Pose<double>> waypoint_poses(const TaskTrajectory& trajectory, Eigen::Vector3d& lo, Eigen::Vector3d& hi);
 
 /// Reference against actual, one panel per component (`count` of 3 or 4, named `names`):
 /// reference (columns ref..) as lines, actual (actual..) as markers of the same colour. With

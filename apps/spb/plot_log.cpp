@@ -374,21 +374,13 @@ int plot_main(int argc, char** argv) {
   std::vector<Pose<double>> frames;
   std::string frames_note;
   if (have_waypoints) {
-    for (int i = 0; i < trajectory->size(); ++i) {
-      Pose<double> p;
-      p.x = trajectory->waypoint(i).x;
-      p.q = trajectory->waypoint(i).q;
-      frames.push_back(p);
-      lo = lo.cwiseMin(p.x);
-      hi = hi.cwiseMax(p.x);
-    }
+    frames = waypoint_poses(*trajectory, lo, hi);
     frames_note = "at the waypoints (numbered)";
   } else if (!sampled.empty()) {
     for (int k = 0; k <= 8; ++k) frames.push_back(sampled[static_cast<std::size_t>(k) * (sampled.size() - 1) / 8]);
     frames_note = "at nine equal steps of the run";
   }
-  const double extent = path_rows > 0 || have_waypoints ? (hi - lo).maxCoeff() : 0.0;
-  write_frames(out.frames.file(), frames, std::max(0.08 * extent, 0.005));
+  write_frames(out.frames.file(), frames, lo, hi);
 
   // The jitter histogram: every bin from the smallest to the largest value, empty ones too.
   const auto [min_it, max_it] = std::minmax_element(jitter.begin(), jitter.end());

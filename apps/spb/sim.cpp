@@ -316,18 +316,9 @@ bool write_plots(const std::string& dir, const std::string& name, const TaskTraj
     std::fprintf(stderr, "spb sim: %s\n", error.c_str());
     return false;
   }
-  std::vector<Pose<double>> poses;
   Eigen::Vector3d lo = sum.lo;
   Eigen::Vector3d hi = sum.hi;
-  for (int i = 0; i < trajectory.size(); ++i) {
-    Pose<double> p;
-    p.x = trajectory.waypoint(i).x;
-    p.q = trajectory.waypoint(i).q;
-    poses.push_back(p);
-    lo = lo.cwiseMin(p.x);
-    hi = hi.cwiseMax(p.x);
-  }
-  write_frames(frames.file(), poses, std::max(0.08 * (hi - lo).maxCoeff(), 0.005));
+  write_frames(frames.file(), waypoint_poses(trajectory, lo, hi), lo, hi);
   Figure f;
   f.gp = script.file();
   f.name = gnuplot_text(name);
