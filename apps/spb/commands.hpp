@@ -14,5 +14,6 @@ int run_main(int argc, char** argv);
 int move_main(int argc, char** argv);
 int check_main(int argc, char** argv);
 int canopen_main(int argc, char** argv);
+int plot_main(int argc, char** argv);
 
 }  // namespace spb::app
