@@ -41,6 +41,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <type_traits>
 
 #include "spb/chain.hpp"
 #include "spb/joint_limits.hpp"
@@ -51,6 +52,7 @@
 #include "spb/stop_reason.hpp"
 #include "spb/trajectory.hpp"
 #include "spb/trajectory_clock.hpp"
+#include "spb/waypoint_stream.hpp"
 #include "spb/workspace_controller.hpp"
 
 namespace spb {
@@ -165,8 +167,21 @@ struct TrackingOutput {
   bool finished = false;  ///< the clock reached the trajectory's end
 };
 
+namespace detail {
+template <class Path>
+struct IsWaypointStream : std::false_type {};
+template <int Capacity, class Scalar, std::size_t QueueCapacity>
+struct IsWaypointStream<WaypointStream<Capacity, Scalar, QueueCapacity>> : std::true_type {};
+}  // namespace detail
+
 /// The per-cycle call of a workspace trajectory on a Dofs-joint arm (see the file comment).
 /// Holds a reference to the chain and, after start(), to the path: both must outlive it.
+/// Path: a Trajectory (sampled with cursors, read-only), or a WaypointStream (the cycle is its
+/// sampling thread: it samples it at the clock time, which takes in pushed waypoints and retires
+/// passed pieces, and looks ahead with peek(), which sees the known pieces and the provisional
+/// end at rest beyond them). While a stream starves or rests the reference comes to rest on its
+/// last waypoint and the cycle holds there, running, until more arrive; `finished` when the
+/// clock reaches the end of a waypoint pushed with `last`.
 template <int Dofs, class Scalar = double, class Path = Trajectory<kDefaultTrajectoryCapacity, Scalar>>
 class TrackingCycle {
  public:
@@ -176,6 +191,9 @@ class TrackingCycle {
   using Controller = WorkspaceController<Dofs, Scalar>;
   using Input = TrackingInput<Dofs, Scalar>;
   using Output = TrackingOutput<Dofs, Scalar>;
+  /// A stream is sampled (changed) by the cycle; a trajectory is only read.
+  static constexpr bool kStream = detail::IsWaypointStream<Path>::value;
+  using PathRef = std::conditional_t<kStream, Path, const Path>;
 
   /// A cycle on `chain` with the default configuration and limits; call configure().
   explicit TrackingCycle(const Chain<Dofs, Scalar>& chain) noexcept;
@@ -188,9 +206,10 @@ class TrackingCycle {
                    const JointVector& nominal) noexcept;
 
   /// Binds `path` and starts at its first waypoint, at rest (sigma 0, command zero), toward
-  /// speed `speed`. Errors: TooFewWaypoints (path.size() < 2), InvalidArgument (speed outside
-  /// [0, 1] or not finite). Real-time safe.
-  Status start(const Path& path, Scalar speed = Scalar(1)) noexcept;
+  /// speed `speed`; a stream at its last sampled time (after taking in what was pushed).
+  /// Errors: TooFewWaypoints (path.size() < 2; a stream with no waypoint yet), InvalidArgument
+  /// (speed outside [0, 1] or not finite). Real-time safe.
+  Status start(PathRef& path, Scalar speed = Scalar(1)) noexcept;
 
   /// One cycle (see the file comment). Before start() or after Stopped: a zero command with
   /// disable. Real-time safe, O(1) amortised, no heap.
@@ -217,6 +236,22 @@ class TrackingCycle {
   void stop_on_path(StopReason reason, std::int32_t index) noexcept;
   void stop_in_joint_space(StopReason reason, std::uint64_t cycle) noexcept;
   void track(const Input& in, Output& out) noexcept;
+  // The path at the clock time (a stream: sampled, so it takes in and retires) and ahead
+  // (a stream: peeked, nothing changes).
+  Sample<Scalar> sample_here() noexcept {
+    if constexpr (kStream) {
+      return path_->template evaluate<Eval::Acceleration>(clock_.time());
+    } else {
+      return path_->template evaluate<Eval::Acceleration>(clock_.time(), cursor_);
+    }
+  }
+  Sample<Scalar> sample_ahead(Scalar t) noexcept {
+    if constexpr (kStream) {
+      return path_->template peek<Eval::Acceleration>(t);
+    } else {
+      return path_->template evaluate<Eval::Acceleration>(t, ahead_cursor_);
+    }
+  }
   void govern(const Sample<Scalar>& path, Output& out) noexcept;
   void finish(const Input& in, Output& out) noexcept;
 
@@ -228,7 +263,7 @@ class TrackingCycle {
   Scalar lookahead_ = Scalar(1);
   Scalar stop_deceleration_ = Scalar(1);
 
-  const Path* path_ = nullptr;
+  PathRef* path_ = nullptr;
   TrajectoryClock<Scalar> clock_;
   TrajectoryCursor cursor_;
   TrajectoryCursor ahead_cursor_;
@@ -315,8 +350,13 @@ Status TrackingCycle<Dofs, Scalar, Path>::configure(const Config& config, const 
 }
 
 template <int Dofs, class Scalar, class Path>
-Status TrackingCycle<Dofs, Scalar, Path>::start(const Path& path, Scalar speed) noexcept {
-  if (path.size() < 2) return Status(Error::TooFewWaypoints);
+Status TrackingCycle<Dofs, Scalar, Path>::start(PathRef& path, Scalar speed) noexcept {
+  if constexpr (kStream) {
+    path.take_in();
+    if (path.state() == StreamState::Empty) return Status(Error::TooFewWaypoints);
+  } else {
+    if (path.size() < 2) return Status(Error::TooFewWaypoints);
+  }
   if (!(speed >= Scalar(0) && speed <= Scalar(1))) return Status(Error::InvalidArgument);
   path_ = &path;
   clock_.reset(path.start_time());
@@ -433,7 +473,7 @@ void TrackingCycle<Dofs, Scalar, Path>::update(const Input& in, Output& out) noe
 template <int Dofs, class Scalar, class Path>
 void TrackingCycle<Dofs, Scalar, Path>::track(const Input& in, Output& out) noexcept {
   const Scalar dt = dt_;
-  const Sample<Scalar> path = path_->template evaluate<Eval::Acceleration>(clock_.time(), cursor_);
+  const Sample<Scalar> path = sample_here();
   out.reference = clock_.in_real_time(path);
   out.clock_time = clock_.time();
   out.sigma = clock_.sigma();
@@ -513,7 +553,7 @@ void TrackingCycle<Dofs, Scalar, Path>::govern(const Sample<Scalar>& path, Outpu
   const Eigen::Matrix<Scalar, Dofs, 2> w = j_plus * here;
   const Scalar ahead_time = clock_.time() + lookahead_;
   if (ahead_time < path_->end_time() + lookahead_) {
-    const Sample<Scalar> p = path_->template evaluate<Eval::Acceleration>(ahead_time, ahead_cursor_);
+    const Sample<Scalar> p = sample_ahead(ahead_time);
     Eigen::Matrix<Scalar, 6, 2> there;
     there << p.v, p.a, p.omega, p.alpha;
     const Eigen::Matrix<Scalar, Dofs, 2> w_ahead = j_plus * there;

@@ -146,6 +146,24 @@ class WaypointStream {
   template <Eval kLevel>
   Sample<Scalar> evaluate(Scalar t) noexcept;
 
+  /// Sampling thread: takes in queued waypoints now, as sample() does first, without advancing
+  /// the clock (a first waypoint starts at its own time). O(1), real-time safe.
+  void take_in() noexcept { take_in(t_last_); }
+
+  /// The reference at t (s; an earlier t than the last sample() is taken as it) from what the
+  /// stream holds now, without taking in, committing or retiring anything: the known pieces,
+  /// and beyond them the provisional end at rest on the newest waypoint (sample() gives the
+  /// same at t if nothing arrives meanwhile). For looking ahead; fields beyond kLevel zero.
+  /// O(pieces between the last sample and t), at most O(Capacity); real-time safe.
+  template <Eval kLevel>
+  [[nodiscard]] Sample<Scalar> peek(Scalar t) const noexcept;
+
+  /// Trajectory time (s) of the last sample(), or of the first waypoint before one (0 empty).
+  [[nodiscard]] Scalar start_time() const noexcept;
+  /// Time (s) at which the path received so far ends at rest on a waypoint pushed with `last`;
+  /// +infinity while more may come (the newest waypoint was not `last`, none yet, or one waits).
+  [[nodiscard]] Scalar end_time() const noexcept;
+
   /// State of the reference at the last sample().
   [[nodiscard]] StreamState state() const noexcept;
   /// Blend profile.
@@ -199,7 +217,12 @@ class WaypointStream {
   bool commit_pending(Scalar now) noexcept;
   bool append_to_open(const Accepted& a) noexcept;
   bool open_from_rest(std::uint64_t rest, Scalar start, Scalar tb, std::int32_t index) noexcept;
+  void take_in(Scalar t) noexcept;
+  // Moves (phase, cur) forward to the piece that holds t; touches nothing else.
+  void locate(Scalar t, Phase& phase, std::uint64_t& cur) const noexcept;
   void advance(Scalar t) noexcept;
+  template <Eval kLevel>
+  Sample<Scalar> evaluate_at(Scalar t, Phase phase, std::uint64_t cur) const noexcept;
 
   BlendProfile profile_;
   std::array<Knot, static_cast<std::size_t>(Capacity)> ring_{};
@@ -526,38 +549,34 @@ bool WaypointStream<Capacity, Scalar, QueueCapacity>::commit_pending(Scalar now)
 }
 
 template <int Capacity, class Scalar, std::size_t QueueCapacity>
-void WaypointStream<Capacity, Scalar, QueueCapacity>::advance(Scalar t) noexcept {
+void WaypointStream<Capacity, Scalar, QueueCapacity>::locate(Scalar t, Phase& phase, std::uint64_t& cur) const noexcept {
   // Each step passes one piece; a clock that jumps far passes at most every knot in the ring.
   for (int steps = 0; steps < 2 * Capacity + 2; ++steps) {
-    if (phase_ == Phase::Rest) {
-      if (cur_ + 1 < head_ && knot(cur_ + 1).has_blend && t >= knot(cur_ + 1).blend.start) {
-        cur_ += 1;
-        phase_ = Phase::Blend;
+    if (phase == Phase::Rest) {
+      if (cur + 1 < head_ && knot(cur + 1).has_blend && t >= knot(cur + 1).blend.start) {
+        cur += 1;
+        phase = Phase::Blend;
         continue;
       }
       return;
     }
-    if (phase_ == Phase::Blend) {
-      const Knot& k = knot(cur_);
-      const bool to_rest = (open_ && cur_ == open_knot_) || !knot(cur_ + 1).has_blend;
+    if (phase == Phase::Blend) {
+      const Knot& k = knot(cur);
+      const bool to_rest = (open_ && cur == open_knot_) || !knot(cur + 1).has_blend;
       if (to_rest) {
         if (!(t > k.blend.end)) return;
-        if (open_ && cur_ == open_knot_) {  // the provisional end was committed
-          open_ = false;
-          head_ = cur_ + 2;
-        }
-        cur_ += 1;
-        phase_ = Phase::Rest;
+        cur += 1;
+        phase = Phase::Rest;
         continue;
       }
       if (!(t >= k.blend.end)) return;
-      phase_ = Phase::Linear;
+      phase = Phase::Linear;
       continue;
     }
-    if (phase_ == Phase::Linear) {
-      if (!(t >= knot(cur_ + 1).blend.start)) return;
-      cur_ += 1;
-      phase_ = Phase::Blend;
+    if (phase == Phase::Linear) {
+      if (!(t >= knot(cur + 1).blend.start)) return;
+      cur += 1;
+      phase = Phase::Blend;
       continue;
     }
     return;
@@ -565,9 +584,17 @@ void WaypointStream<Capacity, Scalar, QueueCapacity>::advance(Scalar t) noexcept
 }
 
 template <int Capacity, class Scalar, std::size_t QueueCapacity>
-template <Eval kLevel>
-Sample<Scalar> WaypointStream<Capacity, Scalar, QueueCapacity>::evaluate(Scalar t) noexcept {
-  if (!(t >= t_last_)) t = t_last_;
+void WaypointStream<Capacity, Scalar, QueueCapacity>::advance(Scalar t) noexcept {
+  locate(t, phase_, cur_);
+  // Past the newest waypoint's blend: its provisional end (the rest knot after it) is committed.
+  if (open_ && cur_ > open_knot_) {
+    open_ = false;
+    head_ = open_knot_ + 2;
+  }
+}
+
+template <int Capacity, class Scalar, std::size_t QueueCapacity>
+void WaypointStream<Capacity, Scalar, QueueCapacity>::take_in(Scalar t) noexcept {
   // Take in what fits: at most the ring's room per call.
   for (int taken = 0; taken < Capacity; ++taken) {
     if (!has_pending_) {
@@ -583,6 +610,13 @@ Sample<Scalar> WaypointStream<Capacity, Scalar, QueueCapacity>::evaluate(Scalar 
     // A first waypoint starts at rest not before t; a resume not before the last sample (at rest).
     if (!commit_pending(phase_ == Phase::Empty ? t : t_last_)) break;
   }
+}
+
+template <int Capacity, class Scalar, std::size_t QueueCapacity>
+template <Eval kLevel>
+Sample<Scalar> WaypointStream<Capacity, Scalar, QueueCapacity>::evaluate(Scalar t) noexcept {
+  if (!(t >= t_last_)) t = t_last_;
+  take_in(t);
   advance(t);
   if (phase_ == Phase::Blend) {
     tail_ = std::max(tail_, cur_ - 1);
@@ -590,23 +624,52 @@ Sample<Scalar> WaypointStream<Capacity, Scalar, QueueCapacity>::evaluate(Scalar 
     tail_ = std::max(tail_, cur_);
   }
   t_last_ = t;
+  return evaluate_at<kLevel>(t, phase_, cur_);
+}
+
+template <int Capacity, class Scalar, std::size_t QueueCapacity>
+template <Eval kLevel>
+Sample<Scalar> WaypointStream<Capacity, Scalar, QueueCapacity>::peek(Scalar t) const noexcept {
+  if (!(t >= t_last_)) t = t_last_;
+  Phase phase = phase_;
+  std::uint64_t cur = cur_;
+  locate(t, phase, cur);
+  return evaluate_at<kLevel>(t, phase, cur);
+}
+
+template <int Capacity, class Scalar, std::size_t QueueCapacity>
+template <Eval kLevel>
+Sample<Scalar> WaypointStream<Capacity, Scalar, QueueCapacity>::evaluate_at(Scalar t, Phase phase,
+                                                                            std::uint64_t cur) const noexcept {
   Sample<Scalar> s = detail::rest_sample(Vector3::Zero().eval(), Quaternion::Identity(), Region::Hold, -1);
-  if (phase_ == Phase::Empty) return s;
-  const Knot& k = knot(cur_);
+  if (phase == Phase::Empty) return s;
+  const Knot& k = knot(cur);
   s.index = k.index;
-  if (phase_ == Phase::Rest) {
+  if (phase == Phase::Rest) {
     s.x = k.x;
     s.q = k.q;
     return s;
   }
-  if (phase_ == Phase::Blend) {
+  if (phase == Phase::Blend) {
     s.region = Region::Blend;
-    detail::evaluate_blend<kLevel>(t, profile_, k.q, k.blend, knot(cur_ - 1).segment, k.segment, s);
+    detail::evaluate_blend<kLevel>(t, profile_, k.q, k.blend, knot(cur - 1).segment, k.segment, s);
   } else {
     s.region = Region::Linear;
     detail::evaluate_linear<kLevel>(t, k.t, k.q, k.x, k.segment, s);
   }
   return s;
+}
+
+template <int Capacity, class Scalar, std::size_t QueueCapacity>
+Scalar WaypointStream<Capacity, Scalar, QueueCapacity>::start_time() const noexcept {
+  if (phase_ == Phase::Empty) return Scalar(0);
+  return t_last_ > -std::numeric_limits<Scalar>::infinity() ? t_last_ : knot(tail_).t;
+}
+
+template <int Capacity, class Scalar, std::size_t QueueCapacity>
+Scalar WaypointStream<Capacity, Scalar, QueueCapacity>::end_time() const noexcept {
+  if (phase_ == Phase::Empty || open_ || has_pending_ || !anchor_.last) return std::numeric_limits<Scalar>::infinity();
+  return knot(head_ - 1).t;
 }
 
 template <int Capacity, class Scalar, std::size_t QueueCapacity>
