@@ -33,9 +33,9 @@ namespace {
 constexpr double kPeriod = kSimPeriod;
 using Cycle = SimCycle;
 
-constexpr const char* kSimHelp = R"(usage: spb sim (WAYPOINTS.csv | --task NAME) [--duration S] [--speed F]
-               [--events LIST] [--out DIR] [--lag TAU] [--noise SIGMA] [--seed N]
-               [--profile parabolic|c2]
+constexpr const char* kSimHelp = R"(usage: spb sim (WAYPOINTS.csv | --task NAME | --stream WAYPOINTS.csv [--arrivals SPEC])
+               [--duration S] [--speed F] [--events LIST] [--out DIR] [--lag TAU]
+               [--noise SIGMA] [--seed N] [--profile parabolic|c2]
 
 Runs the tracking cycle (spb/tracking_cycle.hpp) at 1 kHz of simulated time against a
 kinematic Schunk LWA4D: the spherical parabolic blend trajectory through the waypoints is the
@@ -56,6 +56,13 @@ Options:
   --speed F     operator speed factor in [0, 1] (default 1)
   --events LIST operator commands at simulated times (s from the start), comma-separated:
                 T:pause, T:resume, T:speed F, T:stop   e.g. "3:pause,4:resume,6:speed 0.5"
+  --stream FILE the waypoints of FILE streamed into the running cycle through a ring of 16
+                knots (spb/waypoint_stream.hpp), as they arrive by --arrivals; the summary
+                says when the stream ran dry (the arm then rests on the last waypoint it has
+                and goes on when the next arrives, its times shifted by the wait)
+  --arrivals S  when each waypoint of --stream arrives, in simulated time: "ahead" (default:
+                all at the start, the offline run's result) or "K@T,..." (waypoint K, from 2,
+                and those after it at T s at the earliest), e.g. "5@12" or "3@4,6@20"
   --profile P   blend profile: parabolic (default) or c2 (continuous acceleration, which the
                 tracking cycle feeds forward; docs/c2-blends.md)
   --out DIR     write DIR/trajectory.csv (reference and actual pose and twist per cycle),
@@ -84,6 +91,8 @@ struct SimOptions {
   double speed = 1.0;
   std::vector<SimEvent> events;
   port::sim::KinematicArmConfig arm;
+  bool stream = false;
+  std::string arrivals = "ahead";
 };
 
 bool parse_number(const char* text, double& value) { return parse_decimal(text, value) == NumberStatus::Ok; }
@@ -131,6 +140,11 @@ int parse_options(int argc, char** argv, SimOptions& opt) {
     }
     if ((a == "--task" || a == "--out") && has_value) {
       (a == "--task" ? opt.task : opt.out) = argv[++i];
+    } else if (a == "--stream" && has_value && !opt.stream && opt.input.empty()) {
+      opt.stream = true;
+      opt.input = argv[++i];
+    } else if (a == "--arrivals" && has_value) {
+      opt.arrivals = argv[++i];
     } else if (a == "--profile" && has_value) {
       if (!parse_blend_profile(argv[++i], opt.profile)) {
         std::fprintf(stderr, "spb sim: --profile needs parabolic or c2, got '%s'\n", argv[i]);
@@ -181,6 +195,10 @@ int parse_options(int argc, char** argv, SimOptions& opt) {
   }
   if (opt.input.empty() == opt.task.empty()) {
     std::fprintf(stderr, "spb sim: give either a waypoint file or --task NAME (see spb sim --help)\n");
+    return 2;
+  }
+  if (opt.arrivals != "ahead" && !opt.stream) {
+    std::fprintf(stderr, "spb sim: --arrivals needs --stream FILE (see spb sim --help)\n");
     return 2;
   }
   return -1;
@@ -459,7 +477,14 @@ int sim_main(int argc, char** argv) {
     sum.damped += out.damped ? 1 : 0;
   };
   SimLoopResult run;
-  if (const int status = run_sim_loop("sim", *trajectory, start.phi, loop, *cycle, observe, run); status >= 0) {
+  std::string stream_summary;
+  if (opt.stream) {
+    if (const int status = run_streamed("sim", opt.input, opt.arrivals, opt.profile, *trajectory, start.phi, loop,
+                                        observe, run, stream_summary);
+        status >= 0) {
+      return status;
+    }
+  } else if (const int status = run_sim_loop("sim", *trajectory, start.phi, loop, *cycle, observe, run); status >= 0) {
     return status;
   }
   const long cycles = run.cycles;
@@ -469,7 +494,7 @@ int sim_main(int argc, char** argv) {
     std::int32_t reason_index;
     double clock_time;
   } out{run.stopped, run.reason_index, run.clock_time};
-  const bool on_path = cycle->reason() == StopReason::Completed || cycle->reason() == StopReason::Request;
+  const bool on_path = run.reason == StopReason::Completed || run.reason == StopReason::Request;
 
   const double n = static_cast<double>(cycles);
   const std::string name = opt.task.empty() ? opt.input : "task " + opt.task;
@@ -479,9 +504,9 @@ int sim_main(int argc, char** argv) {
               opt.arm.velocity_lag > 0.0 || opt.arm.position_noise > 0.0 ? " with lag/noise" : "");
   std::printf("  start configuration  found in %.3f s simulated (residual %.2g m, %.2g rad)\n",
               start.settle_time, start.position_error, start.orientation_error);
-  std::printf("  ended                %s", out.disable ? to_string(cycle->reason()) : "NOT stopped (cycle limit)");
-  if (cycle->reason() == StopReason::OutOfReach) std::printf(" (waypoint %d)", out.reason_index + 1);
-  if (cycle->reason() == StopReason::PositionLimit) std::printf(" (joint %d)", out.reason_index + 1);
+  std::printf("  ended                %s", out.disable ? to_string(run.reason) : "NOT stopped (cycle limit)");
+  if (run.reason == StopReason::OutOfReach) std::printf(" (waypoint %d)", out.reason_index + 1);
+  if (run.reason == StopReason::PositionLimit) std::printf(" (joint %d)", out.reason_index + 1);
   std::printf(" at t = %.3f s, trajectory time %.3f of %.3f s\n", t0 + static_cast<double>(cycles - 1) * kPeriod,
               out.clock_time, trajectory->end_time());
   if (finished_at >= 0.0) {
@@ -513,6 +538,7 @@ int sim_main(int argc, char** argv) {
               sum.max_jerk_joint + 1, sum.max_jerk_ratio * limits.jerk(sum.max_jerk_joint),
               limits.jerk(sum.max_jerk_joint));
   std::printf("  singularity          damped %ld cycles\n", sum.damped);
+  if (opt.stream) std::printf("  stream               %s\n", stream_summary.c_str());
   if (sum.joint_past_limit >= 0) {
     std::printf("  joint limits         CROSSED: joint %d by %.3g rad\n", sum.joint_past_limit + 1, sum.worst_excursion);
   } else {

@@ -4,12 +4,23 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "spb/printable.hpp"
+#include <type_traits>
 
 namespace spb::app {
 
-int run_sim_loop(const char* command, const TaskTrajectory& trajectory, const Lwa4dVector& start,
-                 const SimLoopOptions& opt, SimCycle& cycle, const std::function<void(const SimStep&)>& observe,
-                 SimLoopResult& result) {
+namespace {
+
+// The loop of both run_sim_loop()s: feed(k, t) runs before cycle k's update (it may start
+// nothing and must return quickly); after it, watch(t) after every cycle.
+template <class Cycle, class Path, class Feed, class Watch>
+int sim_loop(const char* command, Path& trajectory, const Lwa4dVector& start, const SimLoopOptions& opt,
+             Cycle& cycle, const std::function<void(const SimStep&)>& observe, SimLoopResult& result, Feed&& feed,
+             Watch&& watch) {
   constexpr long long kPeriodNs = 1'000'000;
   result = SimLoopResult{};
   port::sim::KinematicArm arm(start);
@@ -21,6 +32,7 @@ int run_sim_loop(const char* command, const TaskTrajectory& trajectory, const Lw
     std::fprintf(stderr, "spb %s: arm enable: %s\n", command, to_string(s.error()));
     return 1;
   }
+  feed(0.0);
   if (const Status s = cycle.start(trajectory, opt.speed); !s.ok()) {
     std::fprintf(stderr, "spb %s: tracking cycle start: %s\n", command, to_string(s.error()));
     return 1;
@@ -54,6 +66,7 @@ int run_sim_loop(const char* command, const TaskTrajectory& trajectory, const Lw
     if ((opt.duration > 0.0 && t >= opt.duration - 1e-9) || (opt.duration <= 0.0 && result.finished_at >= 0.0)) {
       cycle.request_stop(StopReason::Completed);
     }
+    feed(t);
     const auto tic = std::chrono::steady_clock::now();
     cycle.update(in, out);
     const auto toc = std::chrono::steady_clock::now();
@@ -67,11 +80,12 @@ int run_sim_loop(const char* command, const TaskTrajectory& trajectory, const Lw
     SimStep step;
     step.k = k;
     step.t = t;
-    step.cycle = &cycle;
+    if constexpr (std::is_same_v<Cycle, SimCycle>) step.cycle = &cycle;
     step.out = &out;
     step.phi = &arm.true_position();
     step.dphi = &arm.true_velocity();
     step.compute = std::chrono::duration_cast<std::chrono::nanoseconds>(toc - tic);
+    watch(out, t);
     observe(step);
     if (out.disable) break;
   }
@@ -80,6 +94,67 @@ int run_sim_loop(const char* command, const TaskTrajectory& trajectory, const Lw
   result.reason = cycle.reason();
   result.reason_index = out.reason_index;
   result.clock_time = out.clock_time;
+  return -1;
+}
+
+}  // namespace
+
+int run_sim_loop(const char* command, const TaskTrajectory& trajectory, const Lwa4dVector& start,
+                 const SimLoopOptions& opt, SimCycle& cycle, const std::function<void(const SimStep&)>& observe,
+                 SimLoopResult& result) {
+  return sim_loop(command, trajectory, start, opt, cycle, observe, result, [](double) {},
+                  [](const SimCycle::Output&, double) {});
+}
+
+int run_sim_loop(const char* command, SimStreamFeed& feed, const Lwa4dVector& start, const SimLoopOptions& opt,
+                 StreamCycle& cycle, const std::function<void(const SimStep&)>& observe, SimLoopResult& result) {
+  AppStream& stream = *feed.stream;
+  stream.reset(feed.profile);
+  feed.watch = StreamWatch{};
+  const std::vector<Waypoint<double>>& w = *feed.waypoints;
+  const std::vector<double>& arrivals = *feed.arrivals;
+  std::size_t next = 0;
+  const auto push = [&](double t) {
+    while (next < w.size() && arrivals[next] <= t + 1e-9 && stream.push(w[next], next + 1 == w.size()).ok()) ++next;
+  };
+  const auto watch = [&](const StreamCycle::Output& out, double t) {
+    feed.watch.observe(stream, out.reference, t, kSimPeriod);
+  };
+  return sim_loop(command, stream, start, opt, cycle, observe, result, push, watch);
+}
+
+int run_streamed(const char* command, const std::string& path, const std::string& spec, BlendProfile profile,
+                 const TaskTrajectory& trajectory, const Lwa4dVector& start, const SimLoopOptions& options,
+                 const std::function<void(const SimStep&)>& observe, SimLoopResult& result, std::string& summary) {
+  std::vector<Waypoint<double>> waypoints;
+  for (int i = 0; i < trajectory.size(); ++i) waypoints.push_back(trajectory.waypoint(i));
+  std::vector<double> arrivals;
+  if (std::string bad; !parse_arrivals(spec, waypoints.size(), arrivals, bad)) {
+    std::fprintf(stderr,
+                 "spb %s: --arrivals: %s is not \"ahead\" or K@T (K a waypoint of %s from 2 to %zu, each once; T "
+                 "in s from 0 to 1e9)\n",
+                 command, in_quotes(bad).c_str(), printable(path, kPathEchoBytes).c_str(), waypoints.size());
+    return 2;
+  }
+  auto stream = std::make_unique<AppStream>(profile);
+  const auto chain = lwa4d_chain<double>();  // outlives the cycle, which holds a reference
+  auto cycle = std::make_unique<StreamCycle>(chain);
+  if (const Status s = cycle->configure({}, {}, lwa4d_limits<double>(), lwa4d_nominal<double>()); !s.ok()) {
+    std::fprintf(stderr, "spb %s: tracking cycle configuration: %s\n", command, to_string(s.error()));
+    return 1;
+  }
+  SimStreamFeed feed;
+  feed.waypoints = &waypoints;
+  feed.arrivals = &arrivals;
+  feed.stream = stream.get();
+  feed.profile = profile;
+  if (const int status = run_sim_loop(command, feed, start, options, *cycle, observe, result); status >= 0) {
+    return status;
+  }
+  char counts[160];
+  std::snprintf(counts, sizeof counts, "; %zu waypoints through %d knots, %llu refused", waypoints.size(), kStreamKnots,
+                static_cast<unsigned long long>(stream->refused()));
+  summary = feed.watch.describe() + counts;
   return -1;
 }
 

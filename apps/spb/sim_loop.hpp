@@ -6,9 +6,11 @@
 
 #include <chrono>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "spb/lwa4d.hpp"
+#include "spb/stream_feed.hpp"
 #include "spb/port/sim/kinematic_arm.hpp"
 #include "spb/tasks.hpp"
 #include "spb/tracking_cycle.hpp"
@@ -42,7 +44,7 @@ struct SimLoopOptions {
 struct SimStep {
   long k = 0;                                     ///< cycle index from 0
   double t = 0.0;                                 ///< simulated time from the first waypoint's (s)
-  const SimCycle* cycle = nullptr;                ///< the cycle after its update()
+  const SimCycle* cycle = nullptr;                ///< the cycle after its update() (null: a stream run)
   const SimCycle::Output* out = nullptr;          ///< its output
   const Lwa4dVector* phi = nullptr;               ///< true joint angles (rad) after the command
   const Lwa4dVector* dphi = nullptr;              ///< true joint velocities (rad/s) after the command
@@ -65,5 +67,30 @@ struct SimLoopResult {
 int run_sim_loop(const char* command, const TaskTrajectory& trajectory, const Lwa4dVector& start,
                  const SimLoopOptions& options, SimCycle& cycle, const std::function<void(const SimStep&)>& observe,
                  SimLoopResult& result);
+
+/// A streamed run: the waypoints fed into `stream` (reset here) as their arrival times (s from
+/// the start, one per waypoint, non-decreasing) come, the last one with `last`.
+struct SimStreamFeed {
+  const std::vector<Waypoint<double>>* waypoints = nullptr;
+  const std::vector<double>* arrivals = nullptr;
+  AppStream* stream = nullptr;
+  BlendProfile profile = BlendProfile::Parabolic;
+  StreamWatch watch;  ///< filled by the loop
+};
+
+/// run_sim_loop() on a stream: before every cycle the waypoints that have arrived are pushed
+/// (those the queue cannot take yet, a cycle later), and the stream's starvation is watched.
+/// The run ends when the cycle is finished (the last waypoint reached) or at the duration.
+int run_sim_loop(const char* command, SimStreamFeed& feed, const Lwa4dVector& start, const SimLoopOptions& options,
+                 StreamCycle& cycle, const std::function<void(const SimStep&)>& observe, SimLoopResult& result);
+
+/// The streamed run of `spb COMMAND --stream PATH --arrivals SPEC`: the waypoints of
+/// `trajectory` (read from PATH) through a fresh AppStream with `profile`, arriving by SPEC
+/// (stream_feed.hpp), on a StreamCycle configured as spb sim's. `summary`: the starvation
+/// record and the counts, for one line. Returns -1, or an exit status after one line on stderr
+/// (2 for a bad SPEC).
+int run_streamed(const char* command, const std::string& path, const std::string& spec, BlendProfile profile,
+                 const TaskTrajectory& trajectory, const Lwa4dVector& start, const SimLoopOptions& options,
+                 const std::function<void(const SimStep&)>& observe, SimLoopResult& result, std::string& summary);
 
 }  // namespace spb::app
