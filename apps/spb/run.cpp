@@ -37,6 +37,8 @@
 #include "spb/run_drives.hpp"
 #include "spb/printable.hpp"
 #include "spb/spsc_ring.hpp"
+#include "spb/stream_feed.hpp"
+#include "spb/stream_reader.hpp"
 #include "spb/strict_number.hpp"
 #include "spb/tasks.hpp"
 #include "spb/tracking_cycle.hpp"
@@ -55,7 +57,7 @@ using Cycle = TrackingCycle<kLwa4dDofs, double>;
 using Drives = hal::JointDrives<kLwa4dDofs, double>;
 using MoveCycle = JointMoveCycle<kLwa4dDofs, double>;
 
-constexpr const char* kRunHelp = R"(usage: spb run (WAYPOINTS.csv | --task NAME) --drives sim [OPTIONS]
+constexpr const char* kRunHelp = R"(usage: spb run (WAYPOINTS.csv | --task NAME | --stream PATH) --drives sim [OPTIONS]
        spb run (WAYPOINTS.csv | --task NAME) --drives canopen --iface IFACE [--mode ip|vl]
                [--first-node ID] [--exchange-ms N] [--stale-exchanges N] [OPTIONS]
        spb run (WAYPOINTS.csv | --task NAME) --print-start
@@ -102,7 +104,16 @@ counted, never caught up in a burst). A tracking error past 5 mm or 0.05 rad (a 
 reach, a joint at its limit) stops on the path and says which waypoint or joint.
 
 Operator commands, one per line on standard input while the loop runs: pause, resume,
-speed F (F in [0, 1]), stop.
+speed F (F in [0, 1]), stop (not with --stream -).
+
+--stream PATH reads the waypoints while the arm moves, from a file, a FIFO or standard input
+("-"): the CSV header line (t,tb,x,y,z,qw,qx,qy,qz), then one waypoint per line as they come,
+on a reader thread that pushes them into the running tracking cycle's stream
+(spb/waypoint_stream.hpp, a ring of 16 knots, so a path of any length runs). A waypoint is
+passed on when the next line (or the end of input, which ends the path on it) has come. If
+the next waypoint comes too late, the arm comes to rest on the path at the last one it has
+and goes on when more come (its times shifted by the wait). A bad line gets PATH:LINE: and
+what is wrong on stderr and is skipped; the run continues. Not with --move-to-start.
 
 Options:
   --profile P     blend profile: parabolic (default) or c2 (continuous acceleration)
@@ -141,6 +152,7 @@ struct RunOptions {
   bool move_to_start = false;
   bool has_from = false;
   Lwa4dVector from = Lwa4dVector::Zero();  // --from-deg (rad)
+  std::string stream;  // --stream PATH
 };
 
 // Seven comma-separated plain decimals (degrees, each within +-360) into radians.
@@ -253,14 +265,20 @@ int parse_options(int argc, char** argv, RunOptions& opt) {
       }
       if (a == "--cpu") opt.cpu = static_cast<int>(number);
       if (a == "--stop-after-overruns") opt.stop_after_overruns = static_cast<std::uint32_t>(number);
+    } else if (a == "--stream" && has_value && opt.stream.empty()) {
+      opt.stream = argv[++i];
     } else if (!a.empty() && a[0] != '-' && opt.input.empty()) {
       opt.input = a;
     } else {
       return usage_error("unexpected argument", argv[i]);
     }
   }
-  if (opt.input.empty() == opt.task.empty()) {
-    std::fprintf(stderr, "spb run: give either a waypoint file or --task NAME (see spb run --help)\n");
+  if (opt.input.empty() + opt.task.empty() + opt.stream.empty() != 2) {
+    std::fprintf(stderr, "spb run: give one of a waypoint file, --task NAME or --stream PATH (see spb run --help)\n");
+    return 2;
+  }
+  if (!opt.stream.empty() && opt.move_to_start) {
+    std::fprintf(stderr, "spb run: --stream does not take --move-to-start\n");
     return 2;
   }
   if (!opt.log.empty() && !opt.input.empty() && same_file(opt.log, opt.input)) {
@@ -355,10 +373,50 @@ int format_record(const Record& r, char* buf, std::size_t size) noexcept {
 volatile sig_atomic_t g_signal = 0;
 std::atomic<int> g_signals{0};  // signals received; the RT loop acts on the count
 
+// The run's tracking cycle: on the trajectory, or (--stream) on the stream.
+struct RunCycle {
+  Cycle* offline = nullptr;
+  StreamCycle* streamed = nullptr;
+  const TaskTrajectory* trajectory = nullptr;
+  AppStream* stream = nullptr;
+  StreamWatch watch;  // --stream: when it ran dry
+
+  Status configure(const Cycle::Config& config, const JointLimits<kLwa4dDofs, double>& limits,
+                   const Lwa4dVector& nominal) {
+    return streamed != nullptr ? streamed->configure(config, {}, limits, nominal)
+                               : offline->configure(config, {}, limits, nominal);
+  }
+  Status start(double speed) { return streamed != nullptr ? streamed->start(*stream, speed) : offline->start(*trajectory, speed); }
+  void update(const Cycle::Input& in, Cycle::Output& out) {
+    if (streamed != nullptr) {
+      streamed->update(in, out);
+      watch.observe(*stream, out.reference, static_cast<double>(in.cycle) * kPeriod, kPeriod);
+    } else {
+      offline->update(in, out);
+    }
+  }
+  void request_stop(StopReason r) {
+    if (streamed != nullptr) {
+      streamed->request_stop(r);
+    } else {
+      offline->request_stop(r);
+    }
+  }
+  void abort(StopReason r) {
+    if (streamed != nullptr) {
+      streamed->abort(r);
+    } else {
+      offline->abort(r);
+    }
+  }
+  [[nodiscard]] TrackingState state() const { return streamed != nullptr ? streamed->state() : offline->state(); }
+  [[nodiscard]] StopReason reason() const { return streamed != nullptr ? streamed->reason() : offline->reason(); }
+};
+
 // Everything the cycle touches. Built before the loop; the loop itself never allocates.
 struct Loop {
   hal::Clock* clock = nullptr;
-  Cycle* cycle = nullptr;
+  RunCycle* cycle = nullptr;
   Drives* drives = nullptr;
   Cycle::Input in;
   Cycle::Output out;
@@ -368,10 +426,9 @@ struct Loop {
   int signals_seen = 0;
   bool log = false;
   Record record{};
-  // --move-to-start: the move runs first; then the tracking cycle starts on `trajectory`.
+  // --move-to-start: the move runs first; then the tracking cycle starts.
   MoveCycle* move = nullptr;
   bool moving = false;
-  const TaskTrajectory* trajectory = nullptr;
   double speed = 1.0;
   std::uint64_t duration_cycles = 0;   // --duration in cycles (0: none)
   std::uint64_t move_end_cycle = 0;    // the cycle the move arrived in
@@ -453,7 +510,7 @@ bool move_step(Loop& loop, CycleContext& c, bool stop) {
     loop.move_arrived = true;
     loop.move_end_cycle = k;
     if (loop.duration_cycles > 0) loop.end_cycle = k + loop.duration_cycles;
-    loop.start_status = loop.cycle->start(*loop.trajectory, loop.speed);
+    loop.start_status = loop.cycle->start(loop.speed);
     if (!loop.start_status.ok()) {
       loop.move_stop = StopReason::ControllerError;
       loop.drives->disable();
@@ -671,18 +728,41 @@ int run_main(int argc, char** argv) {
   if (const int status = parse_options(argc, argv, opt); status >= 0) return status;
   install_signal_handlers();
   auto trajectory = std::make_unique<TaskTrajectory>();
-  if (const int status = load_task_or_file("run", opt.task, opt.input, *trajectory, opt.profile); status >= 0) return status;
+  const bool streaming = !opt.stream.empty();
+  auto reader = std::make_unique<StreamReader>();
+  auto stream = std::make_unique<AppStream>(opt.profile);
+  if (streaming) {
+    if (std::string error; !reader->open(opt.stream, error)) {
+      std::fprintf(stderr, "%s\n", error.c_str());
+      return 2;
+    }
+  } else if (const int status = load_task_or_file("run", opt.task, opt.input, *trajectory, opt.profile); status >= 0) {
+    return status;
+  }
 
   const auto chain = lwa4d_chain<double>();
   const Lwa4dVector nominal = lwa4d_nominal<double>();
   StartConfiguration start;
-  if (const int status = start_configuration_of("run", *trajectory, start); status >= 0) return status;
+  if (const int status = streaming ? start_configuration_of("run", reader->first(), start)
+                                   : start_configuration_of("run", *trajectory, start);
+      status >= 0) {
+    return status;
+  }
   if (opt.print_start) {
     print_degrees(stdout, start.phi);
     std::printf("\n");
     return 0;
   }
-  auto cycle = std::make_unique<Cycle>(chain);
+  auto offline_cycle = std::make_unique<Cycle>(chain);
+  auto stream_cycle = std::make_unique<StreamCycle>(chain);
+  auto cycle = std::make_unique<RunCycle>();
+  if (streaming) {
+    cycle->streamed = stream_cycle.get();
+    cycle->stream = stream.get();
+  } else {
+    cycle->offline = offline_cycle.get();
+    cycle->trajectory = trajectory.get();
+  }
   const JointLimits<kLwa4dDofs, double> limits = run_joint_limits(opt.drives);
 
   port::linux_::PosixClock clock;
@@ -695,14 +775,15 @@ int run_main(int argc, char** argv) {
   if (opt.move_to_start) {
     loop->move = move.get();
     loop->moving = true;
-    loop->trajectory = trajectory.get();
     loop->speed = opt.speed;
     loop->duration_cycles = loop->end_cycle;
     loop->late_cycles = opt.late_cycles;
     loop->end_cycle = 0;
   }
 
-  const double duration = opt.duration > 0.0 ? opt.duration : trajectory->end_time() - trajectory->start_time();
+  const double duration = opt.duration > 0.0 ? opt.duration
+                          : streaming        ? 0.0
+                                             : trajectory->end_time() - trajectory->start_time();
   ExecutiveConfig config;
   config.period = std::chrono::milliseconds(1);
   config.watchdog_cycles = kWatchdogCycles;
@@ -735,12 +816,20 @@ int run_main(int argc, char** argv) {
   }
   std::atomic<bool> done{false};
   std::thread progress;
-  std::thread commands([&done] { read_operator_commands(done); });
+  // With --stream - standard input carries the waypoints, not commands.
+  std::thread commands;
+  if (opt.stream != "-") commands = std::thread([&done] { read_operator_commands(done); });
+  std::thread stream_reader;
+  if (streaming) {
+    reader->push_first(*stream);
+    stream_reader = std::thread([&] { reader->run(*stream, done); });
+  }
   // Ends the helper threads on an early exit; returns `status`.
   const auto stop_threads = [&](int status) {
     done.store(true);
     if (progress.joinable()) progress.join();
-    commands.join();
+    if (commands.joinable()) commands.join();
+    if (stream_reader.joinable()) stream_reader.join();
     if (writer) (void)writer->stop();
     if (log != nullptr) std::fclose(log);
     return status;
@@ -748,11 +837,12 @@ int run_main(int argc, char** argv) {
   const bool terminal = isatty(STDOUT_FILENO) == 1;
   if (terminal) {
     progress = std::thread([&] {
-      const int n = trajectory->size();
+      char n[32] = " (streamed)";
+      if (!streaming) std::snprintf(n, sizeof n, "/%d", trajectory->size());
       while (!done.load()) {
         std::this_thread::sleep_for(std::chrono::milliseconds(200));
         const double elapsed = static_cast<double>(loop->cycles.load(std::memory_order_relaxed)) * kPeriod;
-        std::printf("\r\033[K%7.1f / %.1f s   waypoint %d/%d", elapsed, duration,
+        std::printf("\r\033[K%7.1f / %.1f s   waypoint %d%s", elapsed, duration,
                     loop->waypoint.load(std::memory_order_relaxed) + 1, n);
         std::fflush(stdout);
       }
@@ -818,13 +908,13 @@ int run_main(int argc, char** argv) {
   cycle_config.late_cycles = opt.late_cycles;
   cycle_config.max_position_error = opt.max_position_error;
   cycle_config.max_orientation_error = opt.max_orientation_error;
-  if (const Status s = cycle->configure(cycle_config, {}, limits, nominal); !s.ok()) {
+  if (const Status s = cycle->configure(cycle_config, limits, nominal); !s.ok()) {
     std::fprintf(stderr, "spb run: tracking cycle configuration: %s\n", to_string(s.error()));
     drives.disable();
     run_drives.drain(clock, 0.05);
     return stop_threads(1);
   }
-  if (const Status s = opt.move_to_start ? Status() : cycle->start(*trajectory, opt.speed); !s.ok()) {
+  if (const Status s = opt.move_to_start ? Status() : cycle->start(opt.speed); !s.ok()) {
     std::fprintf(stderr, "spb run: tracking cycle start: %s\n", to_string(s.error()));
     drives.disable();
     run_drives.drain(clock, 0.05);
@@ -844,7 +934,8 @@ int run_main(int argc, char** argv) {
 
   done.store(true);
   if (progress.joinable()) progress.join();
-  commands.join();
+  if (commands.joinable()) commands.join();
+  if (stream_reader.joinable()) stream_reader.join();
   // The writer counts what went into the stdio buffer; after a write error the file holds an
   // unknown part of it, so no count is claimed then.
   bool log_ok = true;
@@ -890,6 +981,17 @@ int run_main(int argc, char** argv) {
   if (end_state == hal::DriveState::Fault) std::printf("drive fault: %s\n", run_drives.fault_description().c_str());
   std::printf("cycles: %" PRIu64 " run, %" PRIu64 " releases skipped; overruns: %" PRIu64 " (max %u in a row)\n",
               r.cycles_run, r.skipped_releases, r.overruns, r.max_consecutive_overruns);
+  if (streaming) {
+    std::printf("stream: %" PRIu64 " waypoints read from %s%s, %" PRIu64 " bad lines skipped, %" PRIu64
+                " refused by the stream; %s\n",
+                reader->pushed(), printable(opt.stream, kPathEchoBytes).c_str(), reader->ended() ? "" : " (input not ended)",
+                reader->bad_lines(), stream->refused(), cycle->watch.describe().c_str());
+    if (stream->refused() > 0) {
+      const Status last = stream->last_refusal();
+      std::fprintf(stderr, "%s:%d: refused by the stream: %s\n", printable(opt.stream, kPathEchoBytes).c_str(),
+                   reader->line_of(last.index()), to_string(last.error()));
+    }
+  }
   print_latency("release jitter", executive->jitter());
   print_latency("execution time", executive->execution());
   if (loop->log && log_ok) {

@@ -161,9 +161,13 @@ Status find_start_configuration(const Chain<kLwa4dDofs, double>& chain, const Po
 }
 
 int start_configuration_of(const char* command, const TaskTrajectory& trajectory, StartConfiguration& out) {
+  return start_configuration_of(command, trajectory.waypoint(0), out);
+}
+
+int start_configuration_of(const char* command, const Waypoint<double>& waypoint, StartConfiguration& out) {
   Pose<double> first;
-  first.x = trajectory.waypoint(0).x;
-  first.q = trajectory.waypoint(0).q;
+  first.x = waypoint.x;
+  first.q = waypoint.q;
   if (const Status s = find_start_configuration(lwa4d_chain<double>(), first, lwa4d_nominal<double>(), out); !s.ok()) {
     std::fprintf(stderr, "spb %s: no start configuration: %s\n", command, to_string(s.error()));
     return 1;

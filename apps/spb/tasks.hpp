@@ -75,5 +75,7 @@ Status find_start_configuration(const Chain<kLwa4dDofs, double>& chain, const Po
 /// on stderr ("spb COMMAND: no start configuration: ..."); warns on stderr when the waypoint
 /// is not reached exactly (the result is then the closest configuration found).
 int start_configuration_of(const char* command, const TaskTrajectory& trajectory, StartConfiguration& out);
+/// start_configuration_of() toward the pose of `first` (a streamed path's first waypoint).
+int start_configuration_of(const char* command, const Waypoint<double>& first, StartConfiguration& out);
 
 }  // namespace spb::app
