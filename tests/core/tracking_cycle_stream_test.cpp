@@ -17,6 +17,7 @@
 #include "spb/lwa4d.hpp"
 #include "spb/tracking_cycle.hpp"
 #include "spb/waypoint_stream.hpp"
+#include "tracking_cycle_checks.hpp"
 
 namespace {
 
@@ -29,45 +30,28 @@ using Output = spb::TrackingOutput<7, double>;
 
 constexpr double kDt = 0.001;
 
-// n random reachable waypoints: flange poses of random configurations near the nominal one,
-// 0.8-2.5 s apart (some too fast for the joints, so the governor slows the clock).
+// n random reachable waypoints 0.8-2.5 s apart (some too fast for the joints, so the governor
+// slows the clock).
 std::vector<spb::Waypoint<double>> reachable_path(std::mt19937& rng, int n, Vector7& start) {
-  const auto chain = spb::lwa4d_chain<double>();
-  std::uniform_real_distribution<double> joint(-0.5, 0.5);
-  std::uniform_real_distribution<double> spacing(0.8, 2.5);
-  std::uniform_real_distribution<double> blend(0.2, 0.6);
-  std::vector<spb::Waypoint<double>> w;
-  double t = 0.0;
-  double tb_prev = 0.0;
-  for (int i = 0; i < n; ++i) {
-    Vector7 phi = spb::lwa4d_nominal<double>();
-    for (int j = 0; j < 7; ++j) phi(j) += joint(rng);
-    if (i == 0) start = phi;
-    const spb::Pose<double> p = chain.forward_kinematics(phi);
-    spb::Waypoint<double> wp;
-    wp.tb = blend(rng);
-    t += i == 0 ? 0.0 : std::max(spacing(rng), 1.6 * (wp.tb + tb_prev));
-    wp.t = t;
-    wp.x = p.x;
-    wp.q = p.q;
-    w.push_back(wp);
-    tb_prev = wp.tb;
-  }
-  return w;
+  return spb::test::reachable_waypoints(rng, n, 2.5, start);
 }
 
-struct Record {
-  std::vector<Output> out;
-  std::vector<Vector7> phi;
+template <class Cycle>
+struct RecordOf {
+  std::vector<typename Cycle::Output> out;
+  std::vector<typename Cycle::JointVector> phi;
   spb::StopReason reason = spb::StopReason::None;
 };
+using Record = RecordOf<StreamCycle>;
 
 // Runs `cycle` (started) from `start` until it disables; feed(k) runs before cycle k's update.
 // A finished output requests the stop Completed, as spb sim and spb run do.
 template <class Cycle>
-Record simulate(Cycle& cycle, const Vector7& start, const std::function<void(long)>& feed, long max_cycles) {
-  Record run;
-  Vector7 phi = start;
+RecordOf<Cycle> simulate(Cycle& cycle, const typename Cycle::JointVector& start,
+                         const std::function<void(long)>& feed, long max_cycles) {
+  using Scalar = typename Cycle::JointVector::Scalar;
+  RecordOf<Cycle> run;
+  typename Cycle::JointVector phi = start;
   typename Cycle::Input in;
   for (long k = 0; k < max_cycles; ++k) {
     feed(k);
@@ -75,10 +59,10 @@ Record simulate(Cycle& cycle, const Vector7& start, const std::function<void(lon
     in.valid = true;
     in.stamp = std::chrono::milliseconds(k);
     in.cycle = static_cast<std::uint64_t>(k);
-    Output out;
+    typename Cycle::Output out;
     if (!run.out.empty() && run.out.back().finished) cycle.request_stop(spb::StopReason::Completed);
     cycle.update(in, out);
-    if (!out.disable) phi += out.velocity * kDt;
+    if (!out.disable) phi += out.velocity * static_cast<Scalar>(kDt);
     run.out.push_back(out);
     run.phi.push_back(phi);
     if (out.disable) break;
@@ -97,7 +81,7 @@ void configure(Cycle& cycle) {
   ASSERT_TRUE(cycle.configure({}, {}, spb::lwa4d_limits<double>(), spb::lwa4d_nominal<double>()).ok());
 }
 
-Record offline(const std::vector<spb::Waypoint<double>>& w, const Vector7& start) {
+RecordOf<OfflineCycle> offline(const std::vector<spb::Waypoint<double>>& w, const Vector7& start) {
   Traj path;
   EXPECT_TRUE(path.generate(w).ok());
   OfflineCycle cycle(chain());
@@ -111,29 +95,13 @@ void push_some(Stream& stream, const std::vector<spb::Waypoint<double>>& w, std:
   while (next < upto && stream.push(w[next], next + 1 == w.size()).ok()) ++next;
 }
 
-// Every command within velocity, acceleration and jerk limits from the first cycle on.
-void expect_bounded(const Record& run) {
-  const auto limits = spb::lwa4d_limits<double>();
-  Vector7 v = Vector7::Zero();
-  Vector7 a = Vector7::Zero();
-  for (std::size_t k = 0; k < run.out.size(); ++k) {
-    const Output& o = run.out[k];
-    ASSERT_TRUE(o.velocity.allFinite()) << "cycle " << k;
-    const Vector7 dv = (o.velocity - v) / kDt;
-    for (int i = 0; i < 7; ++i) {
-      ASSERT_LE(std::abs(o.velocity(i)), limits.velocity(i) * (1 + 1e-9)) << "cycle " << k << " joint " << i + 1;
-      ASSERT_LE(std::abs(dv(i)), limits.acceleration(i) * (1 + 1e-6)) << "cycle " << k << " joint " << i + 1;
-      ASSERT_LE(std::abs(dv(i) - a(i)) / kDt, limits.jerk(i) * (1 + 1e-6)) << "cycle " << k << " joint " << i + 1;
-    }
-    v = o.velocity;
-    a = dv;
-  }
-}
+using spb::test::expect_bounded;
 
-double largest_difference(const Record& a, const Record& b) {
+template <class A, class B>
+double largest_difference(const A& a, const B& b) {
   double worst = 0.0;
   for (std::size_t k = 0; k < std::min(a.out.size(), b.out.size()); ++k) {
-    worst = std::max(worst, (a.out[k].velocity - b.out[k].velocity).lpNorm<Eigen::Infinity>());
+    worst = std::max(worst, (a.out[k].velocity - b.out[k].velocity).template lpNorm<Eigen::Infinity>());
     worst = std::max(worst, std::abs(a.out[k].clock_time - b.out[k].clock_time));
   }
   return worst;
@@ -145,7 +113,7 @@ TEST(TrackingCycleStream, FedAheadThroughSixteenKnotsGivesTheOfflineCommands) {
     SCOPED_TRACE(trial);
     Vector7 start;
     const auto w = reachable_path(rng, 24, start);
-    const Record expected = offline(w, start);
+    const auto expected = offline(w, start);
     ASSERT_EQ(expected.reason, spb::StopReason::Completed);
 
     Stream stream;
@@ -291,27 +259,22 @@ TEST(TrackingCycleStream, FloatRunsTheSameCycle) {
   StreamF stream;
   ASSERT_TRUE(stream.push({0.0F, 0.5F, p0.x, p0.q}).ok());
   ASSERT_TRUE(cycle.start(stream).ok());
-  spb::TrackingInput<7, float> in;
-  spb::TrackingOutput<7, float> out;
-  Eigen::Matrix<float, 7, 1> phi = start;
+  const Eigen::Vector3f target = p0.x + Eigen::Vector3f(0.05F, 0.02F, -0.03F);
+  const auto run = simulate(
+      cycle, start,
+      [&](long k) {
+        if (k == 700) {
+          ASSERT_TRUE(stream.push({2.0F, 0.5F, target, p0.q}, true).ok());
+        }
+      },
+      6000);
+  ASSERT_FALSE(run.out.empty());
+  EXPECT_TRUE(run.out.back().disable);
+  EXPECT_EQ(run.reason, spb::StopReason::Completed);
   float worst = 0.0F;
-  for (int k = 0; k < 6000 && !out.disable; ++k) {
-    if (k == 700) {
-      ASSERT_TRUE(stream.push({2.0F, 0.5F, p0.x + Eigen::Vector3f(0.05F, 0.02F, -0.03F), p0.q}, true).ok());
-    }
-    in.position = phi;
-    in.valid = true;
-    in.stamp = std::chrono::milliseconds(k);
-    in.cycle = static_cast<std::uint64_t>(k);
-    if (out.finished) cycle.request_stop(spb::StopReason::Completed);
-    cycle.update(in, out);
-    phi += out.velocity * 1e-3F;
-    worst = std::max(worst, out.position_error);
-  }
-  EXPECT_TRUE(out.disable);
-  EXPECT_EQ(cycle.reason(), spb::StopReason::Completed);
+  for (const auto& o : run.out) worst = std::max(worst, o.position_error);
   EXPECT_LT(worst, 1e-3F);
-  EXPECT_LT((chain_f.forward_kinematics(phi).x - (p0.x + Eigen::Vector3f(0.05F, 0.02F, -0.03F))).norm(), 1e-3F);
+  EXPECT_LT((chain_f.forward_kinematics(run.phi.back()).x - target).norm(), 1e-3F);
 }
 
 }  // namespace

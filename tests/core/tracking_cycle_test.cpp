@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "spb/lwa4d.hpp"
+#include "tracking_cycle_checks.hpp"
 
 namespace {
 
@@ -118,27 +119,7 @@ Record simulate(const Traj& path, const Vector7& start, const Script& script = {
   return run;
 }
 
-// Every command within velocity, acceleration and jerk limits from the first cycle on, and
-// every joint within its position limits.
-void expect_bounded(const Record& run) {
-  const auto limits = spb::lwa4d_limits<double>();
-  Vector7 v = Vector7::Zero();
-  Vector7 a = Vector7::Zero();
-  for (std::size_t k = 0; k < run.out.size(); ++k) {
-    const Cycle::Output& o = run.out[k];
-    ASSERT_TRUE(o.velocity.allFinite());
-    const Vector7 dv = (o.velocity - v) / kDt;
-    for (int i = 0; i < 7; ++i) {
-      ASSERT_LE(std::abs(o.velocity(i)), limits.velocity(i) * (1 + 1e-9)) << "cycle " << k << " joint " << i + 1;
-      ASSERT_LE(std::abs(dv(i)), limits.acceleration(i) * (1 + 1e-6)) << "cycle " << k << " joint " << i + 1;
-      ASSERT_LE(std::abs(dv(i) - a(i)) / kDt, limits.jerk(i) * (1 + 1e-6)) << "cycle " << k << " joint " << i + 1;
-      ASSERT_LE(run.phi[k](i), limits.upper(i) + 1e-9) << "cycle " << k << " joint " << i + 1;
-      ASSERT_GE(run.phi[k](i), limits.lower(i) - 1e-9) << "cycle " << k << " joint " << i + 1;
-    }
-    v = o.velocity;
-    a = dv;
-  }
-}
+using spb::test::expect_bounded;
 
 Traj make(const std::vector<spb::Waypoint<double>>& w) {
   Traj t;
@@ -150,32 +131,10 @@ spb::Pose<double> first_pose(const std::vector<spb::Waypoint<double>>& w) {
   return spb::Pose<double>{w[0].x, w[0].q};
 }
 
-// Random reachable waypoints: flange poses of random configurations near the nominal one,
-// some spacings too short for the joints.
+// Random reachable waypoints, 3-6 of them, some spacings too short for the joints.
 std::vector<spb::Waypoint<double>> random_waypoints(std::mt19937& rng, Vector7& start) {
-  const auto chain = spb::lwa4d_chain<double>();
-  std::uniform_real_distribution<double> joint(-0.5, 0.5);
-  std::uniform_real_distribution<double> spacing(0.8, 3.0);
-  std::uniform_real_distribution<double> blend(0.2, 0.6);
-  std::vector<spb::Waypoint<double>> w;
-  double t = 0.0;
-  double tb_prev = 0.0;
   const int n = 3 + static_cast<int>(rng() % 4);
-  for (int i = 0; i < n; ++i) {
-    Vector7 phi = spb::lwa4d_nominal<double>();
-    for (int j = 0; j < 7; ++j) phi(j) += joint(rng);
-    if (i == 0) start = phi;
-    const spb::Pose<double> p = chain.forward_kinematics(phi);
-    spb::Waypoint<double> wp;
-    wp.tb = blend(rng);
-    t += i == 0 ? 0.0 : std::max(spacing(rng), 1.6 * (wp.tb + tb_prev));
-    wp.t = t;
-    wp.x = p.x;
-    wp.q = p.q;
-    w.push_back(wp);
-    tb_prev = wp.tb;
-  }
-  return w;
+  return spb::test::reachable_waypoints(rng, n, 3.0, start);
 }
 
 TEST(TrackingCycle, RandomReachablePathsCompleteOnThePathWithBoundedCommands) {
