@@ -50,7 +50,14 @@ StreamReader::Read StreamReader::next_line(int timeout_ms) {
     if (eof_) return Read::End;
     pollfd p{fd_, POLLIN, 0};
     const int ready = ::poll(&p, 1, timeout_ms);
-    if (ready < 0 && errno == EINTR) continue;
+    if (ready < 0 && errno == EINTR) {
+      // A signal while waiting without a timeout (before the run: Ctrl-C) ends the wait.
+      if (timeout_ms < 0) {
+        interrupted_ = true;
+        return Read::End;
+      }
+      continue;
+    }
     if (ready == 0) return Read::Waiting;
     char buf[4096];
     const ssize_t n = ready < 0 ? -1 : ::read(fd_, buf, sizeof buf);
@@ -105,7 +112,8 @@ bool StreamReader::open(const std::string& path, std::string& error) {
   // The header: the first line that is neither blank nor a comment.
   for (;;) {
     if (next_line(-1) != Read::Line) {
-      error = shown + ": no header line (t,tb,x,y,z,qw,qx,qy,qz)";
+      error = interrupted_ ? "spb run: interrupted while waiting for the header of " + shown
+                           : shown + ": no header line (t,tb,x,y,z,qw,qx,qy,qz)";
       return false;
     }
     const std::size_t first = line_.find_first_not_of(" \t");
@@ -131,7 +139,8 @@ bool StreamReader::open(const std::string& path, std::string& error) {
     ++held_count_;
   }
   if (held_count_ < 2) {
-    error = shown + ": the input ended before two waypoints";
+    error = interrupted_ ? "spb run: interrupted while waiting for the first waypoints of " + shown
+                         : shown + ": the input ended before two waypoints";
     return false;
   }
   return true;

@@ -26,8 +26,8 @@ class StreamReader {
 
   /// Opens `path` ("-": standard input) and reads, blocking, the header and the first two
   /// waypoints (bad lines reported and skipped). False with `error` (one line) when the file
-  /// cannot be read, the header is bad or has no t and tb, or the input ends before two
-  /// waypoints.
+  /// cannot be read, the header is bad or has no t and tb, the input ends before two
+  /// waypoints, or a signal (Ctrl-C) interrupts the wait.
   bool open(const std::string& path, std::string& error);
 
   /// The first waypoint (after open()), where the run starts.
@@ -65,6 +65,7 @@ class StreamReader {
   int line_number_ = 0;
   bool eof_ = false;
   bool skipping_ = false;
+  bool interrupted_ = false;
   bool ended_ = false;
   Waypoint<double> held_[2]{};
   int held_lines_[2] = {0, 0};

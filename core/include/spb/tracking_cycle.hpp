@@ -164,7 +164,7 @@ struct TrackingOutput {
   StopReason reason = StopReason::None;  ///< why Stopping / Stopped
   std::int32_t reason_index = -1;        ///< OutOfReach: waypoint; PositionLimit: joint
   bool disable = false;   ///< true: disable the drives now (command zero); state Stopped
-  bool finished = false;  ///< the clock reached the trajectory's end
+  bool finished = false;  ///< the clock reached the trajectory's end (a stream's: a waypoint pushed with last)
 };
 
 namespace detail {
