@@ -217,12 +217,12 @@ class WaypointStream {
   bool commit_pending(Scalar now) noexcept;
   bool append_to_open(const Accepted& a) noexcept;
   bool open_from_rest(std::uint64_t rest, Scalar start, Scalar tb, std::int32_t index) noexcept;
-  void take_in(Scalar t) noexcept;
+  [[gnu::always_inline]] inline void take_in(Scalar t) noexcept;
   // Moves (phase, cur) forward to the piece that holds t; touches nothing else.
-  void locate(Scalar t, Phase& phase, std::uint64_t& cur) const noexcept;
+  [[gnu::always_inline]] inline void locate(Scalar t, Phase& phase, std::uint64_t& cur) const noexcept;
   void advance(Scalar t) noexcept;
   template <Eval kLevel>
-  Sample<Scalar> evaluate_at(Scalar t, Phase phase, std::uint64_t cur) const noexcept;
+  [[gnu::always_inline]] inline Sample<Scalar> evaluate_at(Scalar t, Phase phase, std::uint64_t cur) const noexcept;
 
   BlendProfile profile_;
   std::array<Knot, static_cast<std::size_t>(Capacity)> ring_{};
