@@ -35,11 +35,9 @@ struct MoveRun {
 };
 
 // An ideal velocity-controlled arm (the command integrated) moved from `from` to `to`; stops
-// at `stop_at` s when >= 0. With `stall_every` > 0, every that many cycles the host stalls for
-// 48 ms: the cycle runs once with dt = 0.048 s, and the arm has kept moving at the last
-// command meanwhile (its shares of the limits are then per that step).
+// at `stop_at` s when >= 0.
 template <class Scalar>
-MoveRun move(const Vector7<Scalar>& from, const Vector7<Scalar>& to, double stop_at = -1, int stall_every = 0) {
+MoveRun move(const Vector7<Scalar>& from, const Vector7<Scalar>& to, double stop_at = -1) {
   const auto limits = spb::lwa4d_limits<Scalar>();
   spb::JointMoveCycle<7, Scalar> cycle;
   MoveRun r;
@@ -49,12 +47,9 @@ MoveRun move(const Vector7<Scalar>& from, const Vector7<Scalar>& to, double stop
   Vector7<Scalar> last_v = Vector7<Scalar>::Zero();
   Vector7<Scalar> last_a = Vector7<Scalar>::Zero();
   typename spb::JointMoveCycle<7, Scalar>::Output out;
-  const double period = 0.001;
-  double now = 0;
+  const double dt = 0.001;
   for (int k = 0; k < 200000; ++k) {
-    const double dt = stall_every > 0 && k % stall_every == stall_every - 1 ? 0.048 : period;
-    now += dt;
-    cycle.update(phi, stop_at >= 0 && now >= stop_at, out, Scalar(dt));
+    cycle.update(phi, stop_at >= 0 && k * dt >= stop_at, out);
     const Vector7<Scalar> a = (out.velocity - last_v) / Scalar(dt);
     for (int i = 0; i < 7; ++i) {
       r.worst_velocity = std::max(r.worst_velocity, std::abs(double(out.velocity(i))) / double(limits.velocity(i)));
@@ -63,18 +58,17 @@ MoveRun move(const Vector7<Scalar>& from, const Vector7<Scalar>& to, double stop
       // Inside the limits, or (starting beyond one) never further out.
       const Scalar out_by = std::max(phi(i) - limits.upper(i), limits.lower(i) - phi(i));
       const Scalar started = std::max(from(i) - limits.upper(i), limits.lower(i) - from(i));
-      EXPECT_LE(out_by, std::max(Scalar(0), started) + Scalar(1e-6)) << "joint " << i + 1 << " at " << now;
+      EXPECT_LE(out_by, std::max(Scalar(0), started) + Scalar(1e-6)) << "joint " << i + 1 << " at " << k * dt;
     }
     last_v = out.velocity;
     last_a = a;
     phi += out.velocity * Scalar(dt);
     if (out.state == spb::JointMoveState::Arrived || out.state == spb::JointMoveState::Stopped) {
-      r.arrival = now;
+      r.arrival = (k + 1) * dt;
       break;
     }
   }
   // The command after the end is zero: that last step must be within the bounds too.
-  const double dt = period;
   cycle.update(phi, false, out);
   EXPECT_EQ(out.velocity, Vector7<Scalar>::Zero());
   for (int i = 0; i < 7; ++i) {
@@ -107,23 +101,6 @@ TEST(JointMoveCycle, ArrivesFromSeveralConfigurationsWithinEveryBound) {
     EXPECT_LE(r.arrival, r.planned + 0.05) << "planned " << r.planned;
     std::printf("planned %.3f s, arrived %.3f s, peaks: velocity %.1f %%, acceleration %.1f %%, jerk %.1f %%\n",
                 r.planned, r.arrival, 100 * r.worst_velocity, 100 * r.worst_acceleration, 100 * r.worst_jerk);
-  }
-}
-
-// A loaded host skips releases: the cycle then runs with the time that passed, and its
-// command must stay within the velocity limit. The arm holds the last command through each
-// 48 ms stall (past the plan where it should have slowed), so arrival is later than on time,
-// by up to 0.5 s (the bound `spb run --move-to-start` is tested against) when a third of the
-// time is stalls; one stall in 500 cycles costs no more than 0.1 s.
-TEST(JointMoveCycle, SkippedReleasesKeepTheVelocityLimitAndTheArrival) {
-  const Vector7<double> target = degrees<double>(0, 34.4, 0, 68.8, 0, 51.6, 0);
-  for (const int every : {97, 500}) {
-    const MoveRun r = move(degrees<double>(0, 0, 0, 0, 0, 0, 0), target, -1, every);
-    EXPECT_EQ(r.state, spb::JointMoveState::Arrived) << every;
-    EXPECT_LE(r.worst_velocity, 1.0 + 1e-9) << every;
-    EXPECT_LE(r.final_error, 2e-4) << every;
-    EXPECT_GE(r.arrival, r.planned) << every;
-    EXPECT_LE(r.arrival, r.planned + (every < 100 ? 0.5 : 0.1)) << every << ": planned " << r.planned;
   }
 }
 

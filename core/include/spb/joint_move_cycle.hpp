@@ -120,26 +120,15 @@ class JointMoveCycle {
     }
     if ((stop || !valid) && state_ == JointMoveState::Moving) state_ = JointMoveState::Stopping;
     if (!(dt > Scalar(0)) || !std::isfinite(dt)) dt = config_.period;
-    // Skipped releases: the filter steps once per period over them (one step of the whole
-    // time would leave its jerk-bounded law), following the planned velocity; the position
-    // feedback acts in the last step, on the position measured now.
-    const Scalar periods = std::round(dt / config_.period);
-    const int steps = periods > Scalar(1) ? static_cast<int>(std::min(periods, Scalar(kMaxSteps))) : 1;
-    const Scalar h = dt / static_cast<Scalar>(steps);
-    JointMoveSample<Dofs, Scalar> s{};
-    JointVector position = measured;
-    for (int k = 0; k < steps; ++k) {
-      time_ += h;
-      s = move_.sample(time_);
-      if (!valid) position = s.position;
-      JointVector want = JointVector::Zero();
-      if (state_ == JointMoveState::Moving && !settling_) {
-        want = s.velocity;
-        if (k + 1 == steps) want += config_.position_gain * (s.position - position);
-      }
-      filter_.step(want, position, limits_, h);
-    }
+    time_ += dt;
+    const JointMoveSample<Dofs, Scalar> s = move_.sample(time_);
+    const JointVector position = valid ? measured : s.position;
     const Scalar to_target = (move_.target() - position).cwiseAbs().maxCoeff();
+    JointVector want = JointVector::Zero();
+    if (state_ == JointMoveState::Moving && !settling_) {
+      want = s.velocity + config_.position_gain * (s.position - position);
+    }
+    filter_.step(want, position, limits_, dt);
     out.velocity = filter_.velocity();
     out.acceleration = filter_.acceleration();
     out.reference = s.position;
@@ -178,8 +167,6 @@ class JointMoveCycle {
     }
     return true;
   }
-
-  static constexpr int kMaxSteps = 1000;  // filter steps of one update (a 1 s gap at 1 kHz)
 
   JointMove<Dofs, Scalar> move_;
   JointMotionFilter<Dofs, Scalar> filter_;
