@@ -18,6 +18,7 @@
 #include <cstdlib>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "hil_support.hpp"
@@ -98,68 +99,66 @@ class RunCanopenHil : public ::testing::Test {
     std::this_thread::sleep_for(300ms);
     return pid;
   }
+
+  struct ScrewRun {
+    spb::test::CommandResult ran;
+    std::string dump_log;
+    std::string telemetry;
+  };
+  // The screw task over vcan0 against a virtual arm started with `arm_args`, `spb run` given
+  // `run_args` besides the common ones, the bus recorded as `name`.candump and the telemetry
+  // as `name`.csv. The bus is recorded for over three times the drives' master heartbeat
+  // timeout (300 ms) after the run: handed back, they must not report its loss.
+  ScrewRun screw(const std::string& name, std::vector<std::string> arm_args, const std::string& run_args) {
+    const std::string dir = spb::test::vm_out_dir();
+    ScrewRun r{{}, dir + "/" + name + ".candump", dir + "/" + name + ".csv"};
+    spb::test::CandumpRecorder dump(kIface, r.dump_log);
+    const pid_t arm = start_arm(std::move(arm_args));
+    const auto t0 = std::chrono::steady_clock::now();
+    r.ran = run_command(spb() + " run --task screw --drives canopen --iface " + kIface + run_args + kRunOptions +
+                        " --log " + r.telemetry);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::this_thread::sleep_for(1s);
+    stop_process(arm);
+    EXPECT_TRUE(dump.stop()) << "no candump log";
+    std::printf("%s%s%s run: %.1f s\n", r.ran.out.c_str(), r.ran.err.c_str(), name.c_str(), seconds);
+    return r;
+  }
+  // The run completed the 11.3 s task within the tracking bounds, and its bus log passes the
+  // independent checker, hand-back included.
+  static void expect_completed_within_bounds(const ScrewRun& r) {
+    ASSERT_EQ(r.ran.exit_status, 0) << r.ran.err;
+    EXPECT_NE(r.ran.out.find("ended: completed"), std::string::npos) << r.ran.out;
+    const Telemetry t = read_telemetry(r.telemetry);
+    std::printf("telemetry: %d cycles run of %.0f, max position error %.3g m, max orientation error %.3g rad\n",
+                t.armed_cycles, t.last_armed_cycle + 1, t.max_position_error, t.max_orientation_error);
+    // Running to the end of the task (skipped releases are not logged), then the stop.
+    EXPECT_GE(t.last_armed_cycle, 11200);
+    EXPECT_LT(t.max_position_error, kMaxPositionError);
+    EXPECT_LT(t.max_orientation_error, kMaxOrientationError);
+    const std::string check = "python3 " + std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py " +
+                              r.dump_log + " --nodes 3-9 --sync-period-ms 4 --released";
+    EXPECT_EQ(std::system(check.c_str()), 0) << check;
+  }
+
   std::string initial_deg;
 };
 
 TEST_F(RunCanopenHil, ScrewTaskCompletesWithinBoundsAndTheBusLogPassesTheIndependentCheck) {
-  const std::string dir = spb::test::vm_out_dir();
-  const std::string dump_log = dir + "/run_canopen.candump";
-  const std::string telemetry = dir + "/run_canopen.csv";
-  spb::test::CandumpRecorder dump(kIface, dump_log);
-  const pid_t arm = start_arm({});
-  const auto ran = run_command(spb() + " run --task screw --drives canopen --iface " + kIface + kRunOptions + " --log " + telemetry);
-  // The bus is recorded for over three times the drives' master heartbeat timeout (300 ms)
-  // after the run: handed back, they must not report its loss.
-  std::this_thread::sleep_for(1s);
-  stop_process(arm);
-  ASSERT_TRUE(dump.stop()) << "no candump log";
-  std::printf("%s%s", ran.out.c_str(), ran.err.c_str());
-  ASSERT_EQ(ran.exit_status, 0) << ran.err;
-  EXPECT_NE(ran.out.find("ended: completed"), std::string::npos) << ran.out;
-  EXPECT_NE(ran.out.find("drives disabled"), std::string::npos) << ran.out;
-
-  const Telemetry t = read_telemetry(telemetry);
-  std::printf("telemetry: %d cycles run of %.0f, max position error %.3g m, max orientation error %.3g rad\n",
-              t.armed_cycles, t.last_armed_cycle + 1, t.max_position_error, t.max_orientation_error);
-  // Running to the end of the 11.3 s task (skipped releases are not logged), then the stop.
-  EXPECT_GE(t.last_armed_cycle, 11200);
-  EXPECT_LT(t.max_position_error, kMaxPositionError);
-  EXPECT_LT(t.max_orientation_error, kMaxOrientationError);
-
-  const std::string check = "python3 " + std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py " +
-                            dump_log + " --nodes 3-9 --sync-period-ms 4 --released";
-  EXPECT_EQ(std::system(check.c_str()), 0) << check;
+  const ScrewRun r = screw("run_canopen", {}, "");
+  ASSERT_NO_FATAL_FAILURE(expect_completed_within_bounds(r));
+  EXPECT_NE(r.ran.out.find("drives disabled"), std::string::npos) << r.ran.out;
 }
 
 // The same run with the PRL+ start-up configuration loaded from its shipped file
 // (config/prl_plus.dcf): the same objects and mappings on the bus (the checker), and the task
 // completes within the same bounds.
 TEST_F(RunCanopenHil, ScrewTaskWithThePrlPlusConfigurationFromItsFile) {
-  const std::string dir = spb::test::vm_out_dir();
-  const std::string dump_log = dir + "/run_canopen_dcf.candump";
-  const std::string telemetry = dir + "/run_canopen_dcf.csv";
-  spb::test::CandumpRecorder dump(kIface, dump_log);
-  const pid_t arm = start_arm({"--drive-config", std::string(SPB_SOURCE_DIR) + "/config/prl_plus.dcf"});
-  const auto ran = run_command(spb() + " run --task screw --drives canopen --iface " + kIface + " --drive-config " +
-                               SPB_SOURCE_DIR + "/config/prl_plus.dcf" + kRunOptions + " --log " + telemetry);
-  std::this_thread::sleep_for(1s);
-  stop_process(arm);
-  ASSERT_TRUE(dump.stop()) << "no candump log";
-  std::printf("%s%s", ran.out.c_str(), ran.err.c_str());
-  ASSERT_EQ(ran.exit_status, 0) << ran.err;
-  EXPECT_NE(ran.out.find("in interpolated position mode"), std::string::npos) << ran.out;
-  EXPECT_NE(ran.out.find("start-up objects and PDO mappings from " + std::string(SPB_SOURCE_DIR) + "/config/prl_plus.dcf"),
-            std::string::npos) << ran.out;
-  EXPECT_NE(ran.out.find("ended: completed"), std::string::npos) << ran.out;
-  const Telemetry t = read_telemetry(telemetry);
-  std::printf("telemetry: %d cycles run of %.0f, max position error %.3g m, max orientation error %.3g rad\n",
-              t.armed_cycles, t.last_armed_cycle + 1, t.max_position_error, t.max_orientation_error);
-  EXPECT_GE(t.last_armed_cycle, 11200);
-  EXPECT_LT(t.max_position_error, kMaxPositionError);
-  EXPECT_LT(t.max_orientation_error, kMaxOrientationError);
-  const std::string check = "python3 " + std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py " +
-                            dump_log + " --nodes 3-9 --sync-period-ms 4 --released";
-  EXPECT_EQ(std::system(check.c_str()), 0) << check;
+  const std::string file = std::string(SPB_SOURCE_DIR) + "/config/prl_plus.dcf";
+  const ScrewRun r = screw("run_canopen_dcf", {"--drive-config", file}, " --drive-config " + file);
+  ASSERT_NO_FATAL_FAILURE(expect_completed_within_bounds(r));
+  EXPECT_NE(r.ran.out.find("in interpolated position mode"), std::string::npos) << r.ran.out;
+  EXPECT_NE(r.ran.out.find("start-up objects and PDO mappings from " + file), std::string::npos) << r.ran.out;
 }
 
 // The same task in cyclic synchronous position (CiA 402 mode 8) against the virtual arm
@@ -167,38 +166,15 @@ TEST_F(RunCanopenHil, ScrewTaskWithThePrlPlusConfigurationFromItsFile) {
 // reach or a following error), with the ip run's bounds; the log must pass the same checker,
 // which knows csp's RPDO (controlword + 0x607A, 6 bytes) and run controlword 0x000F.
 TEST_F(RunCanopenHil, ScrewTaskInCspModeCompletesWithinTheSameBounds) {
-  const std::string dir = spb::test::vm_out_dir();
-  const std::string dump_log = dir + "/run_canopen_csp.candump";
-  const std::string telemetry = dir + "/run_canopen_csp.csv";
-  spb::test::CandumpRecorder dump(kIface, dump_log);
   // In the VM the virtual arm itself stalls for tens of ms and then handles several SYNCs at
   // one instant, each without motion: its lag then grows by one exchange of motion per SYNC
   // held back (up to 0.3 degrees each). A window of 10 degrees, inside the run's tracking
   // bound, keeps that VM artefact from ending the run; the window itself is unit-tested.
-  const pid_t arm = start_arm({"--csp", "--following-error-window", "10000"});
-  const auto t0 = std::chrono::steady_clock::now();
-  const auto ran = run_command(spb() + " run --task screw --drives canopen --mode csp --iface " + kIface + kRunOptions +
-                               " --log " + telemetry);
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::this_thread::sleep_for(1s);
-  stop_process(arm);
-  ASSERT_TRUE(dump.stop()) << "no candump log";
-  std::printf("%s%s", ran.out.c_str(), ran.err.c_str());
-  std::printf("csp run: %.1f s\n", seconds);
-  ASSERT_EQ(ran.exit_status, 0) << ran.err;
-  EXPECT_NE(ran.out.find("cyclic synchronous position mode"), std::string::npos) << ran.out;
-  EXPECT_NE(ran.out.find("ended: completed"), std::string::npos) << ran.out;
-  EXPECT_NE(ran.out.find("drives disabled"), std::string::npos) << ran.out;
-  const Telemetry t = read_telemetry(telemetry);
-  std::printf("telemetry: %d cycles run of %.0f, max position error %.3g m, max orientation error %.3g rad\n",
-              t.armed_cycles, t.last_armed_cycle + 1, t.max_position_error, t.max_orientation_error);
-  EXPECT_GE(t.last_armed_cycle, 11200);
-  EXPECT_LT(t.max_position_error, kMaxPositionError);
-  EXPECT_LT(t.max_orientation_error, kMaxOrientationError);
-  const std::string check = "python3 " + std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py " +
-                            dump_log + " --nodes 3-9 --sync-period-ms 4 --released";
-  EXPECT_EQ(std::system(check.c_str()), 0) << check;
-  const std::string csp_mapping = "grep -q '^([0-9.]*) " + std::string(kIface) + " 603#2300160220007A60' " + dump_log;
+  const ScrewRun r = screw("run_canopen_csp", {"--csp", "--following-error-window", "10000"}, " --mode csp");
+  ASSERT_NO_FATAL_FAILURE(expect_completed_within_bounds(r));
+  EXPECT_NE(r.ran.out.find("cyclic synchronous position mode"), std::string::npos) << r.ran.out;
+  EXPECT_NE(r.ran.out.find("drives disabled"), std::string::npos) << r.ran.out;
+  const std::string csp_mapping = "grep -q '^([0-9.]*) " + std::string(kIface) + " 603#2300160220007A60' " + r.dump_log;
   EXPECT_EQ(std::system(csp_mapping.c_str()), 0) << "0x1600:2 = 0x607A0020 written to node 3";
 }
 
