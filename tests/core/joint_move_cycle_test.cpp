@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 
 #include "alloc_counter.hpp"
 #include "spb/lwa4d.hpp"
@@ -35,9 +36,12 @@ struct MoveRun {
 };
 
 // An ideal velocity-controlled arm (the command integrated) moved from `from` to `to`; stops
-// at `stop_at` s when >= 0.
+// at `stop_at` s when >= 0. With `max_gap` > 1 the host stalls: about one cycle in ten comes
+// 2 to max_gap periods after the last (a fixed pseudo-random sequence), the arm holding the
+// last command through the gap and the cycle called with dt = the gap, as spb run does; the
+// bounds are then those the drives see, each change over the gap it spans.
 template <class Scalar>
-MoveRun move(const Vector7<Scalar>& from, const Vector7<Scalar>& to, double stop_at = -1) {
+MoveRun move(const Vector7<Scalar>& from, const Vector7<Scalar>& to, double stop_at = -1, int max_gap = 1) {
   const auto limits = spb::lwa4d_limits<Scalar>();
   spb::JointMoveCycle<7, Scalar> cycle;
   MoveRun r;
@@ -47,9 +51,12 @@ MoveRun move(const Vector7<Scalar>& from, const Vector7<Scalar>& to, double stop
   Vector7<Scalar> last_v = Vector7<Scalar>::Zero();
   Vector7<Scalar> last_a = Vector7<Scalar>::Zero();
   typename spb::JointMoveCycle<7, Scalar>::Output out;
-  const double dt = 0.001;
-  for (int k = 0; k < 200000; ++k) {
-    cycle.update(phi, stop_at >= 0 && k * dt >= stop_at, out);
+  const double period = 0.001;
+  double dt = period;
+  std::uint32_t seed = 12345;
+  int k = 0;
+  for (int n = 0; n < 200000; ++n) {
+    cycle.update(phi, stop_at >= 0 && k * period >= stop_at, out, Scalar(dt));
     const Vector7<Scalar> a = (out.velocity - last_v) / Scalar(dt);
     for (int i = 0; i < 7; ++i) {
       r.worst_velocity = std::max(r.worst_velocity, std::abs(double(out.velocity(i))) / double(limits.velocity(i)));
@@ -58,23 +65,31 @@ MoveRun move(const Vector7<Scalar>& from, const Vector7<Scalar>& to, double stop
       // Inside the limits, or (starting beyond one) never further out.
       const Scalar out_by = std::max(phi(i) - limits.upper(i), limits.lower(i) - phi(i));
       const Scalar started = std::max(from(i) - limits.upper(i), limits.lower(i) - from(i));
-      EXPECT_LE(out_by, std::max(Scalar(0), started) + Scalar(1e-6)) << "joint " << i + 1 << " at " << k * dt;
+      EXPECT_LE(out_by, std::max(Scalar(0), started) + Scalar(1e-6)) << "joint " << i + 1 << " at " << k * period;
     }
     last_v = out.velocity;
     last_a = a;
+    int gap = 1;
+    if (max_gap > 1) {
+      seed = seed * 1664525u + 1013904223u;
+      if ((seed >> 8) % 10 == 0) gap = 2 + static_cast<int>((seed >> 16) % static_cast<std::uint32_t>(max_gap - 1));
+    }
+    dt = period * gap;
     phi += out.velocity * Scalar(dt);
+    k += gap;
     if (out.state == spb::JointMoveState::Arrived || out.state == spb::JointMoveState::Stopped) {
-      r.arrival = (k + 1) * dt;
+      r.arrival = k * period;
       break;
     }
   }
+  const double dt_end = period;
   // The command after the end is zero: that last step must be within the bounds too.
   cycle.update(phi, false, out);
   EXPECT_EQ(out.velocity, Vector7<Scalar>::Zero());
   for (int i = 0; i < 7; ++i) {
-    const double a = std::abs(double(last_v(i))) / dt;
+    const double a = std::abs(double(last_v(i))) / dt_end;
     r.worst_acceleration = std::max(r.worst_acceleration, a / double(limits.acceleration(i)));
-    r.worst_jerk = std::max(r.worst_jerk, std::abs(a - double(last_a(i))) / dt / double(limits.jerk(i)));
+    r.worst_jerk = std::max(r.worst_jerk, std::abs(a - double(last_a(i))) / dt_end / double(limits.jerk(i)));
   }
   r.final_error = double((to - phi).cwiseAbs().maxCoeff());
   r.state = cycle.state();
@@ -101,6 +116,24 @@ TEST(JointMoveCycle, ArrivesFromSeveralConfigurationsWithinEveryBound) {
     EXPECT_LE(r.arrival, r.planned + 0.05) << "planned " << r.planned;
     std::printf("planned %.3f s, arrived %.3f s, peaks: velocity %.1f %%, acceleration %.1f %%, jerk %.1f %%\n",
                 r.planned, r.arrival, 100 * r.worst_velocity, 100 * r.worst_acceleration, 100 * r.worst_jerk);
+  }
+}
+
+// A loaded host that skips releases (gaps of up to 60 ms): every command, as the drives see
+// it over each gap, stays within the limits, and the move still arrives.
+TEST(JointMoveCycle, ArrivesWithinEveryBoundWhenTheHostSkipsReleases) {
+  const Vector7<double> target = degrees<double>(0, 34.4, 0, 68.8, 0, 51.6, 0);
+  const Vector7<double> starts[] = {degrees<double>(0, 0, 0, 0, 0, 0, 0), degrees<double>(-120, -60, 90, -30, 150, -100, 160)};
+  for (const auto& from : starts) {
+    for (const double stop_at : {-1.0, 1.5}) {
+      const MoveRun r = move(from, target, stop_at, 60);
+      EXPECT_EQ(r.state, stop_at < 0 ? spb::JointMoveState::Arrived : spb::JointMoveState::Stopped);
+      EXPECT_LE(r.worst_velocity, 1.0 + 1e-9);
+      EXPECT_LE(r.worst_acceleration, 1.0 + 1e-6);
+      EXPECT_LE(r.worst_jerk, 1.0 + 1e-6);
+      std::printf("with stalls: planned %.3f s, ended %.3f s, peaks: velocity %.2f %%, acceleration %.2f %%, jerk %.2f %%\n",
+                  r.planned, r.arrival, 100 * r.worst_velocity, 100 * r.worst_acceleration, 100 * r.worst_jerk);
+    }
   }
 }
 
