@@ -10,7 +10,7 @@ else()
   find_package(GTest REQUIRED)
 endif()
 
-add_library(spb_test_support STATIC support/alloc_counter.cpp support/run_command.cpp)
+add_library(spb_test_support STATIC support/alloc_counter.cpp support/run_command.cpp support/run_report.cpp)
 list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " spb_test_emulator)
 target_compile_definitions(spb_test_support PRIVATE SPB_BINARY_DIR="${PROJECT_BINARY_DIR}"
   SPB_TEST_EMULATOR="${spb_test_emulator}")

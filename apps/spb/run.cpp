@@ -475,6 +475,9 @@ struct Loop {
   StopReason move_stop = StopReason::None;  // why the run ended during the move
   std::uint64_t move_last_cycle = 0;
   std::uint32_t late_cycles = 20;
+  std::uint32_t stale_limit = 5;       // cycles without a fresh measurement that stop the move
+  std::uint32_t move_stale = 0;        // consecutive cycles without one
+  Lwa4dVector move_position = Lwa4dVector::Zero();  // the last fresh measurement
   Status start_status;                 // of the tracking cycle's start after the move
   Lwa4dVector move_last_velocity = Lwa4dVector::Zero();
   Lwa4dVector move_last_acceleration = Lwa4dVector::Zero();
@@ -508,12 +511,21 @@ bool move_step(Loop& loop, CycleContext& c, bool stop) {
   if (loop.move_stop == StopReason::None && (stop || fault)) {
     loop.move_stop = fault ? StopReason::DriveFault : c.stop_reason() != StopReason::None ? c.stop_reason() : StopReason::Request;
   }
-  if (!m.valid && loop.move_stop == StopReason::None) loop.move_stop = StopReason::StaleMeasurement;
+  // As in the tracking cycle: the last fresh measurement stands in for up to stale_limit - 1
+  // cycles without one (a CANopen exchange whose TPDOs came late); then the move stops.
+  bool valid = m.valid;
+  if (m.valid) {
+    loop.move_stale = 0;
+    loop.move_position = m.position;
+  } else if (++loop.move_stale < loop.stale_limit) {
+    valid = true;
+  }
+  if (!valid && loop.move_stop == StopReason::None) loop.move_stop = StopReason::StaleMeasurement;
   // Releases skipped within the late window pass, as the drives' time does.
   const std::uint64_t gap = k > loop.move_last_cycle && k - loop.move_last_cycle <= loop.late_cycles ? k - loop.move_last_cycle : 1;
   loop.move_last_cycle = k;
   const double dt = kPeriod * static_cast<double>(gap);
-  loop.move->update(m.valid ? m.position : Lwa4dVector::Constant(std::nan("")), stop || fault, out, dt);
+  loop.move->update(valid ? loop.move_position : Lwa4dVector::Constant(std::nan("")), stop || fault, out, dt);
   if (fault || out.state == JointMoveState::Stopped) {
     loop.drives->disable();
   } else if (!loop.drives->command_velocity(out.velocity).ok()) {
@@ -539,7 +551,7 @@ bool move_step(Loop& loop, CycleContext& c, bool stop) {
   r.jitter_ns = (c.start() - c.release()).count();
   r.state = static_cast<std::uint8_t>(TrackingState::Running);
   for (int i = 0; i < kLwa4dDofs; ++i) {
-    r.phi[i] = m.position(i);
+    r.phi[i] = loop.move_position(i);
     r.command[i] = out.velocity(i);
   }
   r.q[0] = 1.0;
@@ -918,8 +930,10 @@ int run_main(int argc, char** argv) {
   }
   Drives& drives = run_drives.drives();
   loop->limits = limits;
+  loop->stale_limit = run_drives.stale_cycles();
   if (opt.move_to_start) {
     const auto m = drives.read();
+    loop->move_position = m.position;
     const Status s = m.valid ? move->start(m.position, start.phi, limits) : Status(Error::NonFinite);
     if (!s.ok()) {
       std::string joint;

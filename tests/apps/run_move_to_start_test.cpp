@@ -15,23 +15,13 @@
 #include <vector>
 
 #include "run_command.hpp"
+#include "run_report.hpp"
 #include "spb/lwa4d.hpp"
 
 namespace {
 
 using spb::test::run_command;
 using spb::test::spb_program;
-
-double number_after(const std::string& text, const std::string& key) {
-  const auto at = text.find(key);
-  return at == std::string::npos ? std::nan("") : std::strtod(text.c_str() + at + key.size(), nullptr);
-}
-
-std::string line_with(const std::string& text, const std::string& key) {
-  const auto at = text.find(key);
-  if (at == std::string::npos) return "";
-  return text.substr(at, text.find('\n', at) - at);
-}
 
 void move_and_run(const std::string& from, const std::string& name) {
   const std::string dir = spb::test::scratch_dir("run_move_" + name);
@@ -41,42 +31,24 @@ void move_and_run(const std::string& from, const std::string& name) {
   const auto r = run_command(spb_program() + " run --task screw --drives sim --rt --move-to-start --from-deg " + from +
                              " --duration 1 --late-cycles 1000 --max-error 0.05,0.5 --log " + log);
   ASSERT_EQ(r.exit_status, 0) << name << "\n" << r.out << r.err;
-  std::printf("%s: %s\n", name.c_str(), line_with(r.out, "move to start: arrived").c_str());
-  const std::string arrived = line_with(r.out, "move to start: arrived after ");
-  ASSERT_FALSE(arrived.empty()) << r.out;
-  const double took = number_after(arrived, "arrived after ");
-  const double planned = number_after(arrived, "(planned ");
-  EXPECT_GE(took, planned) << arrived;
+  const spb::test::MoveReport move = spb::test::move_report(r.out);
+  std::printf("%s: %s\n", name.c_str(), move.line.c_str());
+  ASSERT_TRUE(move.arrived) << r.out;
+  EXPECT_GE(move.took, move.planned) << move.line;
   // The feedback settles what a stalled release of a loaded host left (the simulated drives
   // integrate the last command over the stall): within half a second.
-  EXPECT_LE(took, planned + 0.5) << arrived;
-  EXPECT_LE(number_after(arrived, "peak command velocity "), 100.0) << arrived;
-  EXPECT_LE(number_after(arrived, ", acceleration "), 100.0) << arrived;
-  EXPECT_LE(number_after(arrived, ", jerk "), 100.0) << arrived;
+  EXPECT_LE(move.took, move.planned + 0.5) << move.line;
+  EXPECT_LE(move.velocity, 100.0) << move.line;
+  EXPECT_LE(move.acceleration, 100.0) << move.line;
+  EXPECT_LE(move.jerk, 100.0) << move.line;
   EXPECT_NE(r.out.find("ended: completed"), std::string::npos) << r.out;
   // The log: every command within the velocity and acceleration limits, per executed cycle
   // (a skipped release lengthens that cycle's time step, as the drives' time).
-  const auto limits = spb::lwa4d_limits<double>();
-  const auto rows = spb::test::lines(spb::test::read_file(log));
-  ASSERT_GT(rows.size(), 1000u);
-  std::vector<double> last;
-  double worst_v = 0, worst_a = 0;
-  for (std::size_t k = 1; k < rows.size(); ++k) {
-    const std::vector<double> c = spb::test::numbers(rows[k]);
-    ASSERT_GE(c.size(), 19u) << rows[k];
-    for (int i = 0; i < 7; ++i) {
-      worst_v = std::max(worst_v, std::abs(c[12 + static_cast<std::size_t>(i)]) / limits.velocity(i));
-      if (!last.empty()) {
-        const double dt = (c[0] - last[0]) * 1e-3;
-        const double a = (c[12 + static_cast<std::size_t>(i)] - last[12 + static_cast<std::size_t>(i)]) / dt;
-        worst_a = std::max(worst_a, std::abs(a) / limits.acceleration(i));
-      }
-    }
-    last = c;
-  }
-  EXPECT_LE(worst_v, 1.0 + 1e-6) << name;
-  EXPECT_LE(worst_a, 1.0 + 1e-6) << name;
-  EXPECT_GT(worst_v, 0.9) << name << ": the move is time-optimal, so some joint nears its limit";
+  const spb::test::CommandPeaks peaks = spb::test::command_peaks(log, spb::lwa4d_limits<double>());
+  ASSERT_GT(peaks.rows, 1000u);
+  EXPECT_LE(peaks.velocity, 1.0 + 1e-6) << name;
+  EXPECT_LE(peaks.acceleration, 1.0 + 1e-6) << name;
+  EXPECT_GT(peaks.velocity, 0.9) << name << ": the move is time-optimal, so some joint nears its limit";
 }
 
 TEST(RunMoveToStart, FromTheZeroConfiguration) { move_and_run("0,0,0,0,0,0,0", "zero"); }

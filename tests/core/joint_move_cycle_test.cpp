@@ -39,7 +39,8 @@ struct MoveRun {
 // at `stop_at` s when >= 0. With `max_gap` > 1 the host stalls: about one cycle in ten comes
 // 2 to max_gap periods after the last (a fixed pseudo-random sequence), the arm holding the
 // last command through the gap and the cycle called with dt = the gap, as spb run does; the
-// bounds are then those the drives see, each change over the gap it spans.
+// bounds are then those the drives see, each change over the gap it spans. The measurement
+// then also comes 8 ms late, as over a CANopen bus, so the feedback works.
 template <class Scalar>
 MoveRun move(const Vector7<Scalar>& from, const Vector7<Scalar>& to, double stop_at = -1, int max_gap = 1) {
   const auto limits = spb::lwa4d_limits<Scalar>();
@@ -55,8 +56,12 @@ MoveRun move(const Vector7<Scalar>& from, const Vector7<Scalar>& to, double stop
   double dt = period;
   std::uint32_t seed = 12345;
   int k = 0;
+  constexpr int kLag = 8;         // periods
+  Vector7<Scalar> past[kLag];     // the arm at each of the last kLag periods
+  for (auto& p : past) p = from;
   for (int n = 0; n < 200000; ++n) {
-    cycle.update(phi, stop_at >= 0 && k * period >= stop_at, out, Scalar(dt));
+    const Vector7<Scalar>& measured = max_gap > 1 ? past[k % kLag] : phi;
+    cycle.update(measured, stop_at >= 0 && k * period >= stop_at, out, Scalar(dt));
     const Vector7<Scalar> a = (out.velocity - last_v) / Scalar(dt);
     for (int i = 0; i < 7; ++i) {
       r.worst_velocity = std::max(r.worst_velocity, std::abs(double(out.velocity(i))) / double(limits.velocity(i)));
@@ -75,6 +80,7 @@ MoveRun move(const Vector7<Scalar>& from, const Vector7<Scalar>& to, double stop
       if ((seed >> 8) % 10 == 0) gap = 2 + static_cast<int>((seed >> 16) % static_cast<std::uint32_t>(max_gap - 1));
     }
     dt = period * gap;
+    for (int j = 0; j < gap; ++j) past[(k + j) % kLag] = phi + out.velocity * Scalar(period * j);
     phi += out.velocity * Scalar(dt);
     k += gap;
     if (out.state == spb::JointMoveState::Arrived || out.state == spb::JointMoveState::Stopped) {

@@ -4,8 +4,8 @@
 // the tracking bounds below, and the candump log must pass the independent checker
 // (tests/hil/check_canopen_candump.py): NMT/SDO start-up, SYNC period, PDO contents, and the
 // end of the session (every drive handed back with NMT reset communication, no heartbeat loss).
-// The same run with the PRL+ configuration from config/prl_plus.dcf, and in csp against the
-// virtual arm configured for csp.
+// The same run with the PRL+ configuration from config/prl_plus.dcf, in csp against the
+// virtual arm configured for csp, and after a move to the start from elsewhere.
 // A second run injects an EMCY mid-task: spb run must stop at once (the group has put every
 // joint into Quick Stop), name the joint and the code, and exit 1.
 
@@ -23,6 +23,8 @@
 
 #include "hil_support.hpp"
 #include "run_command.hpp"
+#include "run_report.hpp"
+#include "spb/lwa4d.hpp"
 
 namespace {
 
@@ -91,9 +93,10 @@ class RunCanopenHil : public ::testing::Test {
     ASSERT_EQ(start.exit_status, 0) << start.err;
     initial_deg = lines(start.out).at(0);
   }
-  pid_t start_arm(std::vector<std::string> faults, const char* iface = kIface) {
-    std::vector<std::string> args = {spb(),         "virtual-arm", "--iface", iface, "--duration", "120", "--rt",
-                                     "--initial-deg", initial_deg};
+  // The virtual arm, standing at `from_deg` (default: the task's start configuration).
+  pid_t start_arm(std::vector<std::string> faults, const char* iface = kIface, const std::string& from_deg = {}) {
+    std::vector<std::string> args = {spb(),           "virtual-arm", "--iface", iface, "--duration", "120", "--rt",
+                                     "--initial-deg", from_deg.empty() ? initial_deg : from_deg};
     args.insert(args.end(), faults.begin(), faults.end());
     const pid_t pid = spawn_process(args);
     std::this_thread::sleep_for(300ms);
@@ -105,15 +108,17 @@ class RunCanopenHil : public ::testing::Test {
     std::string dump_log;
     std::string telemetry;
   };
-  // The screw task over vcan0 against a virtual arm started with `arm_args`, `spb run` given
-  // `run_args` besides the common ones, the bus recorded as `name`.candump and the telemetry
-  // as `name`.csv. The bus is recorded for over three times the drives' master heartbeat
-  // timeout (300 ms) after the run: handed back, they must not report its loss.
-  ScrewRun screw(const std::string& name, std::vector<std::string> arm_args, const std::string& run_args) {
+  // The screw task over vcan0 against a virtual arm started with `arm_args` (standing at
+  // `from_deg`, default the start configuration), `spb run` given `run_args` besides the
+  // common ones, the bus recorded as `name`.candump and the telemetry as `name`.csv. The bus
+  // is recorded for over three times the drives' master heartbeat timeout (300 ms) after the
+  // run: handed back, they must not report its loss.
+  ScrewRun screw(const std::string& name, std::vector<std::string> arm_args, const std::string& run_args,
+                 const std::string& from_deg = {}) {
     const std::string dir = spb::test::vm_out_dir();
     ScrewRun r{{}, dir + "/" + name + ".candump", dir + "/" + name + ".csv"};
     spb::test::CandumpRecorder dump(kIface, r.dump_log);
-    const pid_t arm = start_arm(std::move(arm_args));
+    const pid_t arm = start_arm(std::move(arm_args), kIface, from_deg);
     const auto t0 = std::chrono::steady_clock::now();
     r.ran = run_command(spb() + " run --task screw --drives canopen --iface " + kIface + run_args + kRunOptions +
                         " --log " + r.telemetry);
@@ -123,6 +128,12 @@ class RunCanopenHil : public ::testing::Test {
     EXPECT_TRUE(dump.stop()) << "no candump log";
     std::printf("%s%s%s run: %.1f s\n", r.ran.out.c_str(), r.ran.err.c_str(), name.c_str(), seconds);
     return r;
+  }
+  // The bus log passes the independent checker, hand-back included.
+  static void expect_bus_log_passes(const ScrewRun& r) {
+    const std::string check = "python3 " + std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py " +
+                              r.dump_log + " --nodes 3-9 --sync-period-ms 4 --released";
+    EXPECT_EQ(std::system(check.c_str()), 0) << check;
   }
   // The run completed the 11.3 s task within the tracking bounds, and its bus log passes the
   // independent checker, hand-back included.
@@ -136,9 +147,26 @@ class RunCanopenHil : public ::testing::Test {
     EXPECT_GE(t.last_armed_cycle, 11200);
     EXPECT_LT(t.max_position_error, kMaxPositionError);
     EXPECT_LT(t.max_orientation_error, kMaxOrientationError);
-    const std::string check = "python3 " + std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py " +
-                              r.dump_log + " --nodes 3-9 --sync-period-ms 4 --released";
-    EXPECT_EQ(std::system(check.c_str()), 0) << check;
+    expect_bus_log_passes(r);
+  }
+  // The move to the start ran within every bound: as spb run reports its peaks (velocity,
+  // acceleration and jerk of each command over the time since the last, within 100 %), and in
+  // its log (every command within the velocity and acceleration limits, the move, the
+  // hand-over to the task and the task). Time-optimal, so some joint nears its velocity limit.
+  static void expect_move_within_bounds(const ScrewRun& r) {
+    const spb::test::MoveReport move = spb::test::move_report(r.ran.out);
+    ASSERT_TRUE(move.arrived) << r.ran.out;
+    EXPECT_GE(move.took, move.planned) << move.line;
+    EXPECT_LE(move.velocity, 100.0) << move.line;
+    EXPECT_LE(move.acceleration, 100.0) << move.line;
+    EXPECT_LE(move.jerk, 100.0) << move.line;
+    const spb::test::CommandPeaks peaks = spb::test::command_peaks(r.telemetry, spb::lwa4d_limits<double>());
+    std::printf("log: %zu cycles, peak command %.1f %% of a velocity limit, %.1f %% of an acceleration limit\n", peaks.rows,
+                100 * peaks.velocity, 100 * peaks.acceleration);
+    EXPECT_GT(peaks.rows, 1000u);
+    EXPECT_LE(peaks.velocity, 1.0 + 1e-6);
+    EXPECT_LE(peaks.acceleration, 1.0 + 1e-6);
+    EXPECT_GT(peaks.velocity, 0.9);
   }
 
   std::string initial_deg;
@@ -176,6 +204,33 @@ TEST_F(RunCanopenHil, ScrewTaskInCspModeCompletesWithinTheSameBounds) {
   EXPECT_NE(r.ran.out.find("drives disabled"), std::string::npos) << r.ran.out;
   const std::string csp_mapping = "grep -q '^([0-9.]*) " + std::string(kIface) + " 603#2300160220007A60' " + r.dump_log;
   EXPECT_EQ(std::system(csp_mapping.c_str()), 0) << "0x1600:2 = 0x607A0020 written to node 3";
+}
+
+// The move to the start over CANopen (issue 15): the virtual arm stands at the zero
+// configuration, away from the task's start; spb run --move-to-start moves it there in joint
+// space over the bus (ip targets), then runs the whole screw task, within the task's bounds,
+// the move within every joint limit, and the bus log passes the checker.
+TEST_F(RunCanopenHil, MoveToStartFromAwayThenTheWholeScrewTask) {
+  const ScrewRun r = screw("run_canopen_move", {}, " --move-to-start", "0,0,0,0,0,0,0");
+  ASSERT_NO_FATAL_FAILURE(expect_move_within_bounds(r));
+  ASSERT_NO_FATAL_FAILURE(expect_completed_within_bounds(r));
+  EXPECT_NE(r.ran.out.find("move to start: from 0.000,0.000,"), std::string::npos) << r.ran.out;
+}
+
+// The same move from next to joint 2's position limit (0.2 degrees from its 121.47) and from
+// the far side of the workspace, each followed by half a second of the task (the hand-over is
+// the subject, not the task again), then the stop on the path and the hand-back.
+TEST_F(RunCanopenHil, MoveToStartFromNextToALimitAndFromTheFarSide) {
+  const std::pair<const char*, const char*> starts[] = {{"near_limit", "20,121.27,-30,40,10,-20,50"},
+                                                        {"far_side", "-120,-60,90,-30,150,-100,160"}};
+  for (const auto& [name, from] : starts) {
+    SCOPED_TRACE(name);
+    const ScrewRun r = screw(std::string("run_canopen_move_") + name, {}, " --move-to-start --duration 0.5", from);
+    ASSERT_EQ(r.ran.exit_status, 0) << r.ran.err;
+    EXPECT_NE(r.ran.out.find("ended: completed"), std::string::npos) << r.ran.out;
+    ASSERT_NO_FATAL_FAILURE(expect_move_within_bounds(r));
+    expect_bus_log_passes(r);
+  }
 }
 
 // A PRL+ as shipped has no csp (0x6502 = 0x43): spb run --mode csp must stop at start-up,

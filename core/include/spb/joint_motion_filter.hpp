@@ -46,11 +46,14 @@ class JointMotionFilter {
     return a * (std::sqrt(delay * delay + Scalar(2) * distance / a) - delay);
   }
 
-  /// One cycle: the command follows `target` (rad/s) from the last one, for joints measured at
-  /// `position` (rad). Returns a mask with bit i set where the command differs from target(i)
-  /// by more than 1e-6 rad/s; bit 31 of the result is never used. Real-time safe.
+  /// One cycle of `dt` s: the command follows `target` (rad/s) from the last one, for joints
+  /// measured at `position` (rad). `period`: the step expected next (default: dt); a longer dt
+  /// (releases skipped) then leaves a command that still brakes before the velocity bounds in
+  /// steps of `period` (second_order_step()). Returns a mask with bit i set where the command
+  /// differs from target(i) by more than 1e-6 rad/s; bit 31 of the result is never used.
+  /// Real-time safe.
   std::uint32_t step(const Vector& target, const Vector& position, const JointLimits<Dofs, Scalar>& limits,
-                     Scalar dt) noexcept {
+                     Scalar dt, Scalar period = Scalar(0)) noexcept {
     std::uint32_t limited = 0;
     for (int i = 0; i < Dofs; ++i) {
       const Scalar hi = std::min(limits.velocity(i), braking_speed(limits, i, limits.upper(i) - position(i), dt));
@@ -60,7 +63,7 @@ class JointMotionFilter {
       last_target_(i) = want;
       second_order_step(velocity_(i), acceleration_(i), want,
                         std::clamp(want_rate, -limits.acceleration(i), limits.acceleration(i)), lo, hi,
-                        -limits.acceleration(i), limits.acceleration(i), limits.jerk(i), dt);
+                        -limits.acceleration(i), limits.acceleration(i), limits.jerk(i), dt, period);
       if (std::abs(velocity_(i) - target(i)) > Scalar(1e-6)) limited |= std::uint32_t{1} << static_cast<unsigned>(i);
     }
     return limited;

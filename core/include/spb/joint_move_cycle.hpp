@@ -128,7 +128,7 @@ class JointMoveCycle {
     if (state_ == JointMoveState::Moving && !settling_) {
       want = s.velocity + config_.position_gain * (s.position - position);
     }
-    filter_.step(want, position, limits_, dt);
+    filter_.step(want, position, limits_, dt, config_.period);
     out.velocity = filter_.velocity();
     out.acceleration = filter_.acceleration();
     out.reference = s.position;

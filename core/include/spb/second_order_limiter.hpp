@@ -30,17 +30,32 @@ template <class Scalar>
 /// bounds hold still. The new rate is in [rate_lo, rate_hi] when the old one was, and
 /// |new rate - old rate| <= max_change * dt always. Preconditions: value_lo <= value_hi,
 /// rate_lo <= 0 <= rate_hi, max_change > 0, dt > 0, all finite. Real-time safe.
+/// `next_dt` (default: dt) is the step expected next: after a longer step (a host that skipped
+/// releases: dt > next_dt) the rate is also held to what still brakes before the bounds in
+/// steps of next_dt from where this step ends, r <= braking_rate(d - r dt, max_change, next_dt),
+/// so the steps that follow need not overshoot them.
 template <class Scalar>
 void second_order_step(Scalar& value, Scalar& rate, Scalar target, Scalar target_rate, Scalar value_lo,
-                       Scalar value_hi, Scalar rate_lo, Scalar rate_hi, Scalar max_change, Scalar dt) noexcept {
+                       Scalar value_hi, Scalar rate_lo, Scalar rate_hi, Scalar max_change, Scalar dt,
+                       Scalar next_dt = Scalar(0)) noexcept {
   using std::abs;
   const Scalar error = std::clamp(target, value_lo, value_hi) - value;
   const Scalar magnitude = abs(error);
   const Scalar pull = std::min(braking_rate(magnitude, max_change, dt), magnitude / dt);
   // One step of slack (max_change dt^2) keeps round-off and the discrete braking inside.
   const Scalar slack = max_change * dt * dt;
-  const Scalar up = std::min(rate_hi, braking_rate(value_hi - value - slack, max_change, dt));
-  const Scalar down = std::max(rate_lo, -braking_rate(value - value_lo - slack, max_change, dt));
+  Scalar up = std::min(rate_hi, braking_rate(value_hi - value - slack, max_change, dt));
+  Scalar down = std::max(rate_lo, -braking_rate(value - value_lo - slack, max_change, dt));
+  if (next_dt > Scalar(0) && next_dt < dt) {
+    // The root of r^2 + 2 b r - 2 c d = 0, b = c (next_dt / 2 + dt): braking_rate() from the
+    // step's end.
+    const Scalar b = max_change * (Scalar(0.5) * next_dt + dt);
+    const auto after = [&](Scalar d) {
+      return d > Scalar(0) ? std::sqrt(b * b + Scalar(2) * max_change * d) - b : Scalar(0);
+    };
+    up = std::min(up, after(value_hi - value - slack));
+    down = std::max(down, -after(value - value_lo - slack));
+  }
   const Scalar desired = std::clamp(target_rate + (error < Scalar(0) ? -pull : pull), std::min(down, Scalar(0)),
                                     std::max(up, Scalar(0)));
   const Scalar step = max_change * dt;

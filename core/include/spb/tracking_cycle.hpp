@@ -505,7 +505,7 @@ void TrackingCycle<Dofs, Scalar, Path>::track(const Input& in, Output& out) noex
     if (hold_left_ <= Scalar(0)) phase_ = Phase::Settle;
   }
   if (phase_ == Phase::Settle) want.setZero();
-  out.filtered_joints = filter_.step(want, in.position, limits_, dt);
+  out.filtered_joints = filter_.step(want, in.position, limits_, dt, config_.period);
   out.velocity = filter_.velocity();
   out.acceleration = filter_.acceleration();
   position_command_ += out.velocity * dt;
@@ -620,7 +620,7 @@ void TrackingCycle<Dofs, Scalar, Path>::finish(const Input& in, Output& out) noe
     out.disable = true;
   } else {
     const JointVector position = in.valid && in.position.allFinite() ? in.position : position_command_;
-    out.filtered_joints = filter_.step(action.command, position, limits_, dt_);
+    out.filtered_joints = filter_.step(action.command, position, limits_, dt_, config_.period);
     out.velocity = filter_.velocity();
     out.acceleration = filter_.acceleration();
     position_command_ += out.velocity * dt_;
