@@ -5,7 +5,8 @@
 // (tests/hil/check_canopen_candump.py): NMT/SDO start-up, SYNC period, PDO contents, and the
 // end of the session (every drive handed back with NMT reset communication, no heartbeat loss).
 // The same run with the PRL+ configuration from config/prl_plus.dcf, in csp against the
-// virtual arm configured for csp, and after a move to the start from elsewhere.
+// virtual arm configured for csp, and after a move to the start from elsewhere; a path
+// streamed in while the arm moves.
 // A second run injects an EMCY mid-task: spb run must stop at once (the group has put every
 // joint into Quick Stop), name the joint and the code, and exit 1.
 
@@ -231,6 +232,64 @@ TEST_F(RunCanopenHil, MoveToStartFromNextToALimitAndFromTheFarSide) {
     ASSERT_NO_FATAL_FAILURE(expect_move_within_bounds(r));
     expect_bus_log_passes(r);
   }
+}
+
+// Streamed waypoints over CANopen (issue 18): two laps of a 5 cm circle, 49 waypoints (three
+// times the stream's ring of 16), timed to the LWA4's joint limits by spb plan --robot lwa4d,
+// piped into spb run --stream - while the producer pauses for 3 s after waypoint 20. The arm
+// must come to rest on the path at the last waypoint it was given (the stream ran dry once),
+// go on when the rest comes, and complete within the tracking bounds, with the bus log
+// passing the checker.
+TEST_F(RunCanopenHil, StreamedWaypointsWithAPausedProducerComplete) {
+  const std::string dir = spb::test::vm_out_dir();
+  const std::string circle = dir + "/stream_circle.csv";
+  const std::string timed = dir + "/stream_circle_timed.csv";
+  std::string text = "x,y,z,qw,qx,qy,qz\n";
+  for (int k = 0; k <= 48; ++k) {
+    const double a = 2.0 * M_PI * k / 24.0;
+    char row[160];
+    std::snprintf(row, sizeof row, "%.6f,%.6f,0.55,0,0,0.7071067811865476,-0.7071067811865475\n", 0.40 + 0.05 * std::cos(a),
+                  0.05 * std::sin(a));
+    text += row;
+  }
+  spb::test::write_file(circle, text);
+  const auto plan = run_command(spb() + " plan " + circle +
+                                " --robot lwa4d --max-speed 0.1 --max-accel 0.5 --max-angular-speed 0.5"
+                                " --max-angular-accel 2 --emit-waypoints " + timed + " -o /dev/null");
+  ASSERT_EQ(plan.exit_status, 0) << plan.err;
+  const auto start = run_command(spb() + " run --stream " + timed + " --print-start");
+  ASSERT_EQ(start.exit_status, 0) << start.err;
+
+  ScrewRun r{{}, dir + "/run_canopen_stream.candump", dir + "/run_canopen_stream.csv"};
+  spb::test::CandumpRecorder dump(kIface, r.dump_log);
+  const pid_t arm = start_arm({}, kIface, lines(start.out).at(0));
+  // The header and waypoints 1-20; once the arm has moved for half a second (500 rows in the
+  // log; the bring-up of the drives before that takes seconds in the VM) a pause of 3 s, past
+  // the 2.4 s at which the path reaches waypoint 19; then waypoints 21-49.
+  r.ran = run_command("{ head -21 " + timed + "; until [ \"$(cat " + r.telemetry +
+                      " 2>/dev/null | wc -l)\" -ge 500 ]; do sleep 0.1; done; sleep 3; tail -n +22 " + timed + "; } | " + spb() +
+                      " run --stream - --drives canopen --iface " + kIface + kRunOptions + " --log " + r.telemetry);
+  std::this_thread::sleep_for(1s);
+  stop_process(arm);
+  EXPECT_TRUE(dump.stop()) << "no candump log";
+  std::printf("%s%s", r.ran.out.c_str(), r.ran.err.c_str());
+  ASSERT_EQ(r.ran.exit_status, 0) << r.ran.err;
+  EXPECT_NE(r.ran.out.find("ended: completed"), std::string::npos) << r.ran.out;
+  EXPECT_NE(r.ran.out.find("stream: 49 waypoints read from -, 0 bad lines skipped, 0 refused by the stream; starved 1 time,"),
+            std::string::npos)
+      << r.ran.out;
+  // Waypoint 20 is passed on when waypoint 21 has come: the arm rests on waypoint 19.
+  EXPECT_NE(r.ran.out.find(" on waypoint 19; "), std::string::npos) << r.ran.out;
+  const Telemetry t = read_telemetry(r.telemetry);
+  std::printf("telemetry: %d cycles run, max position error %.3g m, max orientation error %.3g rad\n", t.armed_cycles,
+              t.max_position_error, t.max_orientation_error);
+  EXPECT_GT(t.armed_cycles, 3000);
+  EXPECT_LT(t.max_position_error, kMaxPositionError);
+  EXPECT_LT(t.max_orientation_error, kMaxOrientationError);
+  const spb::test::CommandPeaks peaks = spb::test::command_peaks(r.telemetry, spb::lwa4d_limits<double>());
+  EXPECT_LE(peaks.velocity, 1.0 + 1e-6);
+  EXPECT_LE(peaks.acceleration, 1.0 + 1e-6);
+  expect_bus_log_passes(r);
 }
 
 // A PRL+ as shipped has no csp (0x6502 = 0x43): spb run --mode csp must stop at start-up,
