@@ -10,6 +10,9 @@ template <class Scalar>
 Status BasicTrajectory<Scalar>::generate(std::span<const Waypoint<Scalar>> input,
                                               BlendProfile profile) noexcept {
   clear();
+  // A local copy of the buffer pointers: the calls below cannot change them, so they stay in
+  // registers instead of being reloaded from *this after every store and call.
+  const Buffers buf = buffers_;
   if (input.size() < 2) return Status(Error::TooFewWaypoints, -1);
   if (input.size() > static_cast<std::size_t>(capacity_)) return Status(Error::CapacityExceeded, capacity_);
   const int n = static_cast<int>(input.size());
@@ -38,10 +41,10 @@ Status BasicTrajectory<Scalar>::generate(std::span<const Waypoint<Scalar>> input
   for (int i = 0; i < n; ++i) {
     Waypoint<Scalar> w = input[index(i)];
     w.q.coeffs() /= w.q.norm();
-    if (i > 0 && w.q.coeffs().dot(buffers_.waypoints[index(i - 1)].q.coeffs()) < Scalar(0)) {
+    if (i > 0 && w.q.coeffs().dot(buf.waypoints[index(i - 1)].q.coeffs()) < Scalar(0)) {
       w.q.coeffs() = -w.q.coeffs();
     }
-    buffers_.waypoints[index(i)] = w;
+    buf.waypoints[index(i)] = w;
   }
 
   // Knots: user waypoint 0, virtual copy of it, user waypoints 1..n-2, virtual copy of n-1,
@@ -49,20 +52,20 @@ Status BasicTrajectory<Scalar>::generate(std::span<const Waypoint<Scalar>> input
   const int knots = n + 2;
   for (int j = 0; j < knots; ++j) {
     const int user = std::clamp(j - 1, 0, n - 1);
-    const Waypoint<Scalar>& w = buffers_.waypoints[index(user)];
-    buffers_.knot_q[index(j)] = w.q;
-    buffers_.knot_x[index(j)] = w.x;
-    buffers_.knot_time[index(j)] = w.t;
+    const Waypoint<Scalar>& w = buf.waypoints[index(user)];
+    buf.knot_q[index(j)] = w.q;
+    buf.knot_x[index(j)] = w.x;
+    buf.knot_time[index(j)] = w.t;
   }
-  buffers_.knot_time[1] = buffers_.waypoints[0].t + half * buffers_.waypoints[0].tb;
-  buffers_.knot_time[index(n)] = buffers_.waypoints[index(n - 1)].t - half * buffers_.waypoints[index(n - 1)].tb;
+  buf.knot_time[1] = buf.waypoints[0].t + half * buf.waypoints[0].tb;
+  buf.knot_time[index(n)] = buf.waypoints[index(n - 1)].t - half * buf.waypoints[index(n - 1)].tb;
 
   for (int j = 0; j + 1 < knots; ++j) {
-    Segment& s = buffers_.segments[index(j)];
-    const Quaternion& qa = buffers_.knot_q[index(j)];
-    const Quaternion& qb = buffers_.knot_q[index(j + 1)];
-    const Scalar dt = buffers_.knot_time[index(j + 1)] - buffers_.knot_time[index(j)];
-    const bool finite = detail::make_segment(qa, qb, buffers_.knot_x[index(j)], buffers_.knot_x[index(j + 1)], dt, s);
+    Segment& s = buf.segments[index(j)];
+    const Quaternion& qa = buf.knot_q[index(j)];
+    const Quaternion& qb = buf.knot_q[index(j + 1)];
+    const Scalar dt = buf.knot_time[index(j + 1)] - buf.knot_time[index(j)];
+    const bool finite = detail::make_segment(qa, qb, buf.knot_x[index(j)], buf.knot_x[index(j + 1)], dt, s);
     if (!finite) {
       clear();
       return Status(Error::NonFinite, std::clamp(j, 0, n - 1));
@@ -70,20 +73,20 @@ Status BasicTrajectory<Scalar>::generate(std::span<const Waypoint<Scalar>> input
   }
 
   for (int j = 1; j <= n; ++j) {
-    Blend& b = buffers_.blends[index(j - 1)];
-    const Waypoint<Scalar>& w = buffers_.waypoints[index(j - 1)];
-    const Segment& in = buffers_.segments[index(j - 1)];
-    const Segment& out = buffers_.segments[index(j)];
-    const Scalar t_in = buffers_.knot_time[index(j)] - buffers_.knot_time[index(j - 1)];
-    const Scalar t_out = buffers_.knot_time[index(j + 1)] - buffers_.knot_time[index(j)];
-    const bool finite = detail::make_blend(buffers_.knot_x[index(j)], in, out, t_in, t_out, w.tb, blend_begin(j - 1),
+    Blend& b = buf.blends[index(j - 1)];
+    const Waypoint<Scalar>& w = buf.waypoints[index(j - 1)];
+    const Segment& in = buf.segments[index(j - 1)];
+    const Segment& out = buf.segments[index(j)];
+    const Scalar t_in = buf.knot_time[index(j)] - buf.knot_time[index(j - 1)];
+    const Scalar t_out = buf.knot_time[index(j + 1)] - buf.knot_time[index(j)];
+    const bool finite = detail::make_blend(buf.knot_x[index(j)], in, out, t_in, t_out, w.tb, blend_begin(j - 1),
                                            blend_end(j - 1), b);
     if (!finite) {
       clear();
       return Status(Error::NonFinite, j - 1);
     }
-    buffers_.piece_start[index(2 * (j - 1))] = b.start;
-    if (j < n) buffers_.piece_start[index(2 * j - 1)] = b.end;
+    buf.piece_start[index(2 * (j - 1))] = b.start;
+    if (j < n) buf.piece_start[index(2 * j - 1)] = b.end;
   }
   count_ = n;
   profile_ = profile;
