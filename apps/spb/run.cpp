@@ -60,10 +60,10 @@ using Drives = hal::JointDrives<kLwa4dDofs, double>;
 using MoveCycle = JointMoveCycle<kLwa4dDofs, double>;
 
 constexpr const char* kRunHelp = R"(usage: spb run (WAYPOINTS.csv | --task NAME | --stream PATH) --drives sim [OPTIONS]
-       spb run (WAYPOINTS.csv | --task NAME) --drives canopen --iface IFACE [--mode ip|vl|csp]
+       spb run (WAYPOINTS.csv | --task NAME | --stream PATH) --drives canopen --iface IFACE [--mode ip|vl|csp]
                [--drive-config FILE]
                [--first-node ID] [--exchange-ms N] [--stale-exchanges N] [OPTIONS]
-       spb run (WAYPOINTS.csv | --task NAME) --print-start
+       spb run (WAYPOINTS.csv | --task NAME | --stream FILE) --print-start
 OPTIONS: [--duration S] [--speed F] [--late-cycles N] [--rt] [--require-rt] [--cpu N]
          [--stop-after-overruns N] [--log FILE] [--move-to-start [--from-deg A,B,C,D,E,F,G]]
 
@@ -91,8 +91,7 @@ one cycle per millisecond on CLOCK_MONOTONIC, against the joint drives named by 
             back, mode) and enabled; the drives quick-stop on their own if the master's
             heartbeat stops for 300 ms or the SYNC for about 100 ms. The arm must already
             stand at the start configuration (the flange within 1 mm and 0.5 degrees of the
-            first waypoint; --print-start prints it), or give --move-to-start (not yet
-            tested over CANopen).
+            first waypoint; --print-start prints it), or give --move-to-start.
 --move-to-start first moves the arm from wherever it stands to the start configuration in
 joint space (spb/joint_move_cycle.hpp: all joints start and stop together, time-optimal
 within 95 % of each joint's velocity, acceleration and jerk limits, every command within
@@ -114,7 +113,9 @@ counted, never caught up in a burst). A tracking error past 5 mm or 0.05 rad (a 
 reach, a joint at its limit) stops on the path and says which waypoint or joint.
 
 Operator commands, one per line on standard input while the loop runs: pause, resume,
-speed F (F in [0, 1]), stop (not with --stream -).
+speed F (F in [0, 1]), stop (not with --stream -). During the move to the start, pause
+brings the move to rest (jerk-bounded) and holds there with the drives enabled, resume plans
+the rest of the move from where the arm stands, and speed F is kept for the task.
 
 --stream PATH reads the waypoints while the arm moves, from a file, a FIFO or standard input
 ("-"): the CSV header line (t,tb,x,y,z,qw,qx,qy,qz), then one waypoint per line as they come,
@@ -472,6 +473,10 @@ struct Loop {
   std::uint64_t duration_cycles = 0;   // --duration in cycles (0: none)
   std::uint64_t move_end_cycle = 0;    // the cycle the move arrived in
   bool move_arrived = false;
+  bool move_paused = false;            // an operator's pause during the move
+  bool move_ending = false;            // a stop, fault or stale measurement: the run ends
+  int move_pauses = 0;
+  double move_planned = 0.0;           // s, the first plan (a resume plans the rest anew)
   StopReason move_stop = StopReason::None;  // why the run ended during the move
   std::uint64_t move_last_cycle = 0;
   std::uint32_t late_cycles = 20;
@@ -499,8 +504,19 @@ void drives_task(Loop& loop, CycleContext& c) {
 bool move_step(Loop& loop, CycleContext& c, bool stop) {
   const std::uint64_t k = c.cycle();
   const auto m = loop.drives->read();
+  // Operator commands during the move: stop ends the run; pause brings the move to rest
+  // (jerk-bounded, as a stop) and holds there, drives enabled; resume plans the rest of the move
+  // from where the arm stands; speed F is the task's speed factor once it starts.
   OperatorMessage message{};
-  if (g_operator.try_pop(message) && message.command == OperatorCommand::Stop) stop = true;
+  if (g_operator.try_pop(message)) {
+    if (message.command == OperatorCommand::Stop) stop = true;
+    if (message.command == OperatorCommand::Pause && !loop.move_paused) {
+      loop.move_paused = true;
+      ++loop.move_pauses;
+    }
+    if (message.command == OperatorCommand::Resume) loop.move_paused = false;
+    if (message.command == OperatorCommand::Speed) loop.speed = message.speed;
+  }
   const int signals = g_signals.load(std::memory_order_relaxed);
   if (signals != loop.signals_seen) {
     stop = true;
@@ -525,9 +541,23 @@ bool move_step(Loop& loop, CycleContext& c, bool stop) {
   const std::uint64_t gap = k > loop.move_last_cycle && k - loop.move_last_cycle <= loop.late_cycles ? k - loop.move_last_cycle : 1;
   loop.move_last_cycle = k;
   const double dt = kPeriod * static_cast<double>(gap);
-  loop.move->update(valid ? loop.move_position : Lwa4dVector::Constant(std::nan("")), stop || fault, out, dt);
-  if (fault || out.state == JointMoveState::Stopped) {
-    loop.drives->disable();
+  if (stop || fault || !valid) loop.move_ending = true;
+  if (!loop.move_ending && !loop.move_paused && loop.move->state() == JointMoveState::Stopped) {
+    // Resumed after a pause, at rest: the rest of the move, planned from here.
+    const Lwa4dVector target = loop.move->move().target();
+    if (!loop.move->start(loop.move_position, target, loop.limits).ok()) {
+      loop.move_stop = StopReason::ControllerError;
+      loop.move_ending = true;
+    }
+  }
+  loop.move->update(valid ? loop.move_position : Lwa4dVector::Constant(std::nan("")),
+                    loop.move_ending || loop.move_paused, out, dt);
+  // At rest after a pause (or a resume that came while it was coming to rest): held there.
+  const bool held = !loop.move_ending && out.state == JointMoveState::Stopped;
+  if (held) {
+    if (!loop.drives->command_velocity(Lwa4dVector::Zero()).ok()) loop.drive_status = Error::DriveFault;
+  } else if (fault || out.state == JointMoveState::Stopped || out.state == JointMoveState::Idle) {
+    loop.drives->disable();  // (Idle: the plan from a pause failed, the arm at rest)
   } else if (!loop.drives->command_velocity(out.velocity).ok()) {
     loop.drive_status = Error::DriveFault;
   }
@@ -568,7 +598,7 @@ bool move_step(Loop& loop, CycleContext& c, bool stop) {
       return true;
     }
   }
-  return fault || out.state == JointMoveState::Stopped;
+  return !held && (fault || out.state == JointMoveState::Stopped || out.state == JointMoveState::Idle);
 }
 
 // One tracking cycle against the drives; true once the drives are disabled.
@@ -948,6 +978,7 @@ int run_main(int argc, char** argv) {
     print_degrees(stdout, m.position);
     std::printf(" to ");
     print_degrees(stdout, start.phi);
+    loop->move_planned = move->move().duration();
     std::printf(" degrees, %.3f s planned (joint %d sets it)\n", move->move().duration(), move->move().slowest_joint() + 1);
   } else if (const int status = check_start_pose(chain, start, drives); status >= 0) {
     drives.disable();
@@ -1004,9 +1035,11 @@ int run_main(int argc, char** argv) {
   const ExecutiveReport& r = result.value();
   if (opt.move_to_start) {
     const char* names[3] = {"velocity", "acceleration", "jerk"};
-    std::printf("move to start: %s after %.3f s (planned %.3f s); peak command", loop->move_arrived ? "arrived" : "STOPPED",
+    char pauses[32] = "";
+    if (loop->move_pauses > 0) std::snprintf(pauses, sizeof pauses, "; %d pause%s", loop->move_pauses, loop->move_pauses > 1 ? "s" : "");
+    std::printf("move to start: %s after %.3f s (planned %.3f s%s); peak command", loop->move_arrived ? "arrived" : "STOPPED",
                 static_cast<double>(loop->move_arrived ? loop->move_end_cycle + 1 : r.last_cycle + 1) * kPeriod,
-                move->move().duration());
+                loop->move_planned, pauses);
     for (int q = 0; q < 3; ++q) {
       std::printf("%s %s %.1f %% of its limit (joint %d)", q ? "," : "", names[q], 100.0 * loop->move_peak[q],
                   loop->move_peak_joint[q] + 1);

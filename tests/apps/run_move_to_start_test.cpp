@@ -63,6 +63,39 @@ TEST(RunMoveToStart, FromJoint4PastItsLimit) {
   move_and_run("-40,10,60,-124.26,-90,60,-150", "past_limit");
 }
 
+// An operator's pause during the move brings it to rest and holds it there; speed and resume
+// plan the rest of the move from where the arm stands; it arrives within every bound and the
+// task runs (at the speed given during the move).
+TEST(RunMoveToStart, APauseDuringTheMoveHoldsAndAResumeFinishesIt) {
+  const std::string log = spb::test::scratch_dir("run_move_pause") + "/run.csv";
+  const auto r = run_command("(sleep 1.5; echo pause; sleep 1.5; echo speed 0.5; echo resume; sleep 8) | " + spb_program() +
+                             " run --task screw --drives sim --rt --move-to-start --duration 0.5 --late-cycles 1000"
+                             " --max-error 0.05,0.5 --log " + log);
+  ASSERT_EQ(r.exit_status, 0) << r.out << r.err;
+  const spb::test::MoveReport move = spb::test::move_report(r.out);
+  std::printf("%s\n", move.line.c_str());
+  ASSERT_TRUE(move.arrived) << r.out;
+  EXPECT_NE(move.line.find("; 1 pause)"), std::string::npos) << move.line;
+  EXPECT_GE(move.took, move.planned + 1.0) << move.line;
+  EXPECT_LE(move.velocity, 100.0) << move.line;
+  EXPECT_LE(move.acceleration, 100.0) << move.line;
+  EXPECT_LE(move.jerk, 100.0) << move.line;
+  EXPECT_NE(r.out.find("ended: completed"), std::string::npos) << r.out;
+  const spb::test::CommandPeaks peaks = spb::test::command_peaks(log, spb::lwa4d_limits<double>());
+  EXPECT_LE(peaks.velocity, 1.0 + 1e-6);
+  EXPECT_LE(peaks.acceleration, 1.0 + 1e-6);
+  // Held: some logged cycle of the move has every command zero between the pause and the resume.
+  int held = 0;
+  for (const std::string& row : spb::test::lines(spb::test::read_file(log))) {
+    const std::vector<double> c = spb::test::numbers(row);
+    if (c.size() < 19 || c[0] < 1600 || c[0] > 2900) continue;
+    bool zero = true;
+    for (std::size_t i = 12; i < 19; ++i) zero = zero && c[i] == 0.0;
+    held += zero ? 1 : 0;
+  }
+  EXPECT_GT(held, 100) << "cycles held at rest during the pause";
+}
+
 TEST(RunMoveToStart, BadUsageIsExit2) {
   for (const char* args : {"--from-deg 0,0,0,0,0,0,0", "--move-to-start --from-deg 0,0,0,0,0,0",
                            "--move-to-start --from-deg 0,0,0,0,0,0,0,0", "--move-to-start --from-deg 0,0,0,0,0,0,x",
