@@ -627,7 +627,10 @@ Status CanopenJoint::exchange(double period_s) noexcept {
         fault(JointFault::EnableTimeout, emcy_code::kGeneric);
         break;
       }
-      cw = have_statusword_ ? controlword_toward_enabled(state, last_cw_) : last_cw_;
+      // Without a fresh statusword this exchange the last command stands: stepping "toward
+      // enabled" from a stale state would drop an enabled drive's ip bit (0x1F -> 0x0F; seen
+      // in the VM when one TPDO came late during the start-up).
+      cw = have_statusword_ && fresh_ ? controlword_toward_enabled(state, last_cw_) : last_cw_;
       if (cw == controlword::kEnableOperation && !mode_ok) cw = controlword::kSwitchOn;
       break;
     case JointPhase::Enabled:
