@@ -311,12 +311,16 @@ TEST_F(RunCanopenHil, ScrewTaskAndTheHandBackOverEmulatedSja1000Controllers) {
   if (!spb::test::has_interface("can0") || !spb::test::has_interface("can1")) {
     GTEST_SKIP() << "no can0/can1: run through scripts/vm/hil-run (QEMU kvaser_pci)";
   }
-  // Not yet passing in the TCG VM: joint TPDOs go missing over the emulated controllers within
-  // the first 50 cycles (issue 20 stays open for it). SPB_HIL_SJA1000_RUN=1 runs it.
+  // Not reliable in the TCG VM (issue 20 stays open for it): the task completes and every
+  // drive is handed back over the emulated controllers (at 4, 6 and 8 ms exchanges), but the
+  // emulation's interrupt work stalls the whole VM, and in three of five runs the bus log
+  // failed the checker on a stall: a SYNC gap of 239 ms, or SDO answers later than the
+  // master's 300 ms timeout (it aborts and retries; the checker counts the late answer against
+  // the retry). SPB_HIL_SJA1000_RUN=1 runs it.
   const char* enabled = std::getenv("SPB_HIL_SJA1000_RUN");
   if (enabled == nullptr || std::string(enabled) != "1") {
-    GTEST_SKIP() << "the screw task over the emulated SJA1000 controllers does not pass in the VM yet; "
-                    "SPB_HIL_SJA1000_RUN=1 runs it";
+    GTEST_SKIP() << "the screw task over the emulated SJA1000 controllers is not reliable in the VM yet "
+                    "(VM stalls); SPB_HIL_SJA1000_RUN=1 runs it";
   }
   const std::string dir = spb::test::vm_out_dir();
   const std::string dump_log = dir + "/run_canopen_sja1000.candump";
