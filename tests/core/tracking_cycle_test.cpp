@@ -75,6 +75,9 @@ struct Script {
   long pause_at = -1, resume_at = -1, stop_at = -1, skip_at = -1, stale_from = -1, fault_at = -1;
   long skip = 0;
   long max_cycles = 60000;
+  // > 1: a loaded host; about one cycle in ten comes 2 to max_gap periods after the last (a
+  // fixed pseudo-random sequence), the arm holding the last command through the gap.
+  int max_gap = 1;
 };
 
 Record simulate(const Traj& path, const Vector7& start, const Script& script = {}, double speed = 1.0) {
@@ -88,8 +91,11 @@ Record simulate(const Traj& path, const Vector7& start, const Script& script = {
   Cycle::Input in;
   std::uint64_t index = 0;
   std::int64_t stamp = 0;
+  std::uint32_t seed = 12345;
+  int gap = 1;
   for (long k = 0; k < script.max_cycles; ++k) {
     if (k == script.skip_at) index += static_cast<std::uint64_t>(script.skip);
+    index += static_cast<std::uint64_t>(gap - 1);
     in.position = phi;
     in.valid = true;
     if (script.stale_from < 0 || k < script.stale_from) stamp = k;
@@ -110,7 +116,12 @@ Record simulate(const Traj& path, const Vector7& start, const Script& script = {
       run.max_position_error = std::max(run.max_position_error, out.position_error);
       run.max_orientation_error = std::max(run.max_orientation_error, out.orientation_error);
     }
-    if (!out.disable) phi += out.velocity * kDt;
+    gap = 1;
+    if (script.max_gap > 1) {
+      seed = seed * 1664525u + 1013904223u;
+      if ((seed >> 8) % 10 == 0) gap = 2 + static_cast<int>((seed >> 16) % static_cast<std::uint32_t>(script.max_gap - 1));
+    }
+    if (!out.disable) phi += out.velocity * (kDt * gap);
     run.out.push_back(out);
     run.phi.push_back(phi);
     if (out.disable) break;
@@ -264,6 +275,26 @@ TEST(TrackingCycle, ALateReleaseStopsInJointSpaceAndTheReferenceDoesNotJump) {
   const double before = run.out[2999].clock_time;
   for (std::size_t k = 3000; k < run.out.size(); ++k) EXPECT_LE(run.out[k].clock_time, before + 2 * kDt);
   EXPECT_TRUE(run.out.back().disable);
+}
+
+// A loaded host that skips releases (gaps of up to 15 periods, inside the late window) while
+// the fig5 file drives the joints to their velocity limits: no command passes a velocity limit
+// (without the limiter's brake for the steps after a long one: 101.3 %).
+TEST(TrackingCycle, SkippedReleasesKeepTheVelocityLimits) {
+  const auto w = fig5_file();
+  const Traj path = make(w);
+  Script s;
+  s.max_gap = 15;
+  const Record run = simulate(path, solve(spb::lwa4d_chain<double>(), first_pose(w)), s);
+  EXPECT_EQ(run.reason, spb::StopReason::Completed);
+  const auto limits = spb::lwa4d_limits<double>();
+  double worst = 0.0;
+  for (const auto& o : run.out) {
+    for (int i = 0; i < 7; ++i) worst = std::max(worst, std::abs(o.velocity(i)) / limits.velocity(i));
+  }
+  std::printf("peak command: %.4f %% of a velocity limit\n", 100.0 * worst);
+  EXPECT_LE(worst, 1.0 + 1e-9);
+  EXPECT_GT(worst, 0.9) << "the fig5 file is too fast for the joints: some joint runs at its limit";
 }
 
 TEST(TrackingCycle, StaleMeasurementsAndDriveFaultsStopWithTheirReason) {
