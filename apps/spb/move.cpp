@@ -1,5 +1,6 @@
 // spb move: a synchronised joint-space move of the LWA4D (spb::JointMove) to a configuration
-// given in degrees, run in simulated time at 1 kHz on the kinematic arm of port/sim.
+// given in degrees, run in simulated time at 1 kHz on the kinematic arm of port/sim; with
+// --drives, spb run --move-to does it against drives in real time.
 
 #include <algorithm>
 #include <cmath>
@@ -7,6 +8,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <numbers>
+#include <vector>
 
 #include "spb/commands.hpp"
 #include "spb/joint_move.hpp"
@@ -23,6 +25,7 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr double kPositionGain = 20.0;  // 1/s, pulls the measured joints back onto the move
 
 constexpr const char* kMoveHelp = R"(usage: spb move --deg A,B,C,D,E,F,G [--from-deg A,B,C,D,E,F,G]
+       spb move --deg A,B,C,D,E,F,G --drives sim|canopen [spb run's drive and loop options]
 
 Moves the seven joints of a simulated Schunk LWA4D from --from-deg (default all 0) to --deg
 (degrees, joint 1 first) at rest to rest: all joints start and stop together, each within its
@@ -32,6 +35,11 @@ the shortest time those bounds allow. Runs at 1 kHz of simulated time on the kin
 
 Prints: the duration, the joint that sets it, each joint's peak velocity and acceleration as a
 share of its limit, and the final position error.
+
+With --drives the move runs against drives, in spb run's real-time loop (spb run --move-to,
+the move of --move-to-start: jerk-bounded too, with position feedback, operator commands and
+the stops), from wherever the arm stands: --drives sim [--from-deg ...], or --drives canopen
+--iface IFACE [--mode ...] [--exchange-ms N] ... for commissioning an arm over its bus.
 
 Exit status: 0 success, 2 invalid input or usage (a target outside the joint limits names the
 joint), 1 runtime failure.
@@ -59,6 +67,21 @@ int usage_error(const char* what) {
 }  // namespace
 
 int move_main(int argc, char** argv) {
+  // Against drives (--drives sim|canopen ...): the move in the real-time loop of spb run.
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--drives") != 0) continue;
+    std::vector<char*> args{const_cast<char*>("run")};
+    static char move_to[] = "--move-to";
+    for (int j = 1; j < argc; ++j) {
+      if (std::strcmp(argv[j], "--deg") == 0) {
+        args.push_back(move_to);
+      } else {
+        args.push_back(argv[j]);
+      }
+    }
+    args.push_back(nullptr);
+    return run_main(static_cast<int>(args.size()) - 1, args.data());
+  }
   Vector from = Vector::Zero();
   Vector to = Vector::Zero();
   bool has_target = false;

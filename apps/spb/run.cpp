@@ -63,6 +63,7 @@ constexpr const char* kRunHelp = R"(usage: spb run (WAYPOINTS.csv | --task NAME 
        spb run (WAYPOINTS.csv | --task NAME | --stream PATH) --drives canopen --iface IFACE [--mode ip|vl|csp]
                [--drive-config FILE]
                [--first-node ID] [--exchange-ms N] [--stale-exchanges N] [OPTIONS]
+       spb run --move-to A,B,C,D,E,F,G --drives sim|canopen [...]
        spb run (WAYPOINTS.csv | --task NAME | --stream FILE) --print-start
 OPTIONS: [--duration S] [--speed F] [--late-cycles N] [--rt] [--require-rt] [--cpu N]
          [--stop-after-overruns N] [--log FILE] [--move-to-start [--from-deg A,B,C,D,E,F,G]]
@@ -98,6 +99,9 @@ within 95 % of each joint's velocity, acceleration and jerk limits, every comman
 them), in the same 1 kHz loop, then runs the task; a stop during the move brings the arm to
 rest, jerk-bounded, and ends the run. With --drives sim, --from-deg says where the simulated
 arm stands (degrees, joint 1 first; default all 0).
+--move-to A,B,C,D,E,F,G is that move alone, to the configuration given (degrees, joint 1
+first; `spb move --deg ... --drives ...` runs it), without a task: the run ends when the arm
+has arrived (drives disabled, and over CANopen handed back), printing the move's line.
 --print-start prints the start configuration (joint angles in degrees, comma-separated, as
 `spb virtual-arm --initial-deg` takes them) and exits.
 The run ends after --duration S (default: when the trajectory has been followed to its end),
@@ -164,6 +168,8 @@ struct RunOptions {
   bool move_to_start = false;
   bool has_from = false;
   Lwa4dVector from = Lwa4dVector::Zero();  // --from-deg (rad)
+  bool has_move_to = false;
+  Lwa4dVector move_to = Lwa4dVector::Zero();  // --move-to (rad): the move only, no task
   std::string stream;  // --stream PATH
 };
 
@@ -214,6 +220,12 @@ int parse_options(int argc, char** argv, RunOptions& opt) {
     } else if (a == "--print-start") {
       opt.print_start = true;
     } else if (a == "--move-to-start") {
+      opt.move_to_start = true;
+    } else if (a == "--move-to" && has_value) {
+      if (!parse_degrees(argv[++i], opt.move_to)) {
+        return usage_error("--move-to needs 7 comma-separated degrees within +-360, got", argv[i]);
+      }
+      opt.has_move_to = true;
       opt.move_to_start = true;
     } else if (a == "--from-deg" && has_value) {
       if (!parse_degrees(argv[++i], opt.from)) {
@@ -291,7 +303,12 @@ int parse_options(int argc, char** argv, RunOptions& opt) {
       return usage_error("unexpected argument", argv[i]);
     }
   }
-  if (opt.input.empty() + opt.task.empty() + opt.stream.empty() != 2) {
+  if (opt.has_move_to) {
+    if (!opt.input.empty() || !opt.task.empty() || !opt.stream.empty() || opt.print_start) {
+      std::fprintf(stderr, "spb run: --move-to is the move alone: no waypoint file, --task, --stream or --print-start\n");
+      return 2;
+    }
+  } else if (opt.input.empty() + opt.task.empty() + opt.stream.empty() != 2) {
     std::fprintf(stderr, "spb run: give one of a waypoint file, --task NAME or --stream PATH (see spb run --help)\n");
     return 2;
   }
@@ -473,6 +490,7 @@ struct Loop {
   std::uint64_t duration_cycles = 0;   // --duration in cycles (0: none)
   std::uint64_t move_end_cycle = 0;    // the cycle the move arrived in
   bool move_arrived = false;
+  bool move_only = false;              // --move-to: the run ends on arrival
   bool move_paused = false;            // an operator's pause during the move
   bool move_ending = false;            // a stop, fault or stale measurement: the run ends
   int move_pauses = 0;
@@ -590,6 +608,11 @@ bool move_step(Loop& loop, CycleContext& c, bool stop) {
     loop.moving = false;
     loop.move_arrived = true;
     loop.move_end_cycle = k;
+    if (loop.move_only) {
+      loop.move_stop = StopReason::Completed;
+      loop.drives->disable();
+      return true;
+    }
     if (loop.duration_cycles > 0) loop.end_cycle = k + loop.duration_cycles;
     loop.start_status = loop.cycle->start(loop.speed);
     if (!loop.start_status.ok()) {
@@ -674,8 +697,8 @@ void control_task(Loop& loop, CycleContext& c) {
 // the tracking cycle's joint-space stop unless it has already stopped.
 bool safe_state(Loop& loop, CycleContext& c) {
   if (loop.moving) return move_step(loop, c, true);
-  if (!loop.move_arrived && loop.move != nullptr) {
-    loop.drives->disable();  // the tracking cycle never started (its start failed)
+  if ((!loop.move_arrived || loop.move_only) && loop.move != nullptr) {
+    loop.drives->disable();  // the tracking cycle never started (its start failed, or --move-to)
     return true;
   }
   if (loop.cycle->state() != TrackingState::Stopped) loop.cycle->abort(c.stop_reason());
@@ -817,6 +840,8 @@ int run_main(int argc, char** argv) {
       std::fprintf(stderr, "%s\n", error.c_str());
       return 2;
     }
+  } else if (opt.has_move_to) {
+    // The move alone: no task, its target given.
   } else if (const int status = load_task_or_file("run", opt.task, opt.input, *trajectory, opt.profile); status >= 0) {
     return status;
   }
@@ -824,9 +849,20 @@ int run_main(int argc, char** argv) {
   const auto chain = lwa4d_chain<double>();
   const Lwa4dVector nominal = lwa4d_nominal<double>();
   StartConfiguration start;
-  if (const int status = streaming ? start_configuration_of("run", reader->first(), start)
-                                   : start_configuration_of("run", *trajectory, start);
-      status >= 0) {
+  if (opt.has_move_to) {
+    start.phi = opt.move_to;
+    const JointLimits<kLwa4dDofs, double> bounds = run_joint_limits(opt.drives);
+    for (int i = 0; i < kLwa4dDofs; ++i) {
+      if (start.phi(i) < bounds.lower(i) || start.phi(i) > bounds.upper(i)) {
+        constexpr double kDeg = 180.0 / std::numbers::pi;
+        std::fprintf(stderr, "spb run: --move-to: joint %d at %.3f deg is outside its limits [%.3f, %.3f] deg\n", i + 1,
+                     start.phi(i) * kDeg, bounds.lower(i) * kDeg, bounds.upper(i) * kDeg);
+        return 2;
+      }
+    }
+  } else if (const int status = streaming ? start_configuration_of("run", reader->first(), start)
+                                          : start_configuration_of("run", *trajectory, start);
+             status >= 0) {
     return status;
   }
   if (opt.print_start) {
@@ -854,6 +890,7 @@ int run_main(int argc, char** argv) {
   if (opt.duration > 0.0) loop->end_cycle = static_cast<std::uint64_t>(std::llround(opt.duration / kPeriod));
   auto move = std::make_unique<MoveCycle>();
   if (opt.move_to_start) {
+    loop->move_only = opt.has_move_to;
     loop->move = move.get();
     loop->moving = true;
     loop->speed = opt.speed;
@@ -968,13 +1005,13 @@ int run_main(int argc, char** argv) {
     if (!s.ok()) {
       std::string joint;
       if (s.index() >= 0 && m.valid) joint.append(" (joint ").append(std::to_string(s.index() + 1)).append(")");
-      std::fprintf(stderr, "spb run: no move to the start configuration: %s%s\n",
+      std::fprintf(stderr, "spb run: no move to the %s: %s%s\n", opt.has_move_to ? "target" : "start configuration",
                    m.valid ? to_string(s.error()) : "no valid joint measurement after enabling the drives", joint.c_str());
       drives.disable();
       run_drives.drain(clock, 0.05);
       return stop_threads(1);
     }
-    std::printf("move to start: from ");
+    std::printf("%s: from ", opt.has_move_to ? "move" : "move to start");
     print_degrees(stdout, m.position);
     std::printf(" to ");
     print_degrees(stdout, start.phi);
@@ -1037,7 +1074,8 @@ int run_main(int argc, char** argv) {
     const char* names[3] = {"velocity", "acceleration", "jerk"};
     char pauses[32] = "";
     if (loop->move_pauses > 0) std::snprintf(pauses, sizeof pauses, "; %d pause%s", loop->move_pauses, loop->move_pauses > 1 ? "s" : "");
-    std::printf("move to start: %s after %.3f s (planned %.3f s%s); peak command", loop->move_arrived ? "arrived" : "STOPPED",
+    std::printf("%s: %s after %.3f s (planned %.3f s%s); peak command", opt.has_move_to ? "move" : "move to start",
+                loop->move_arrived ? "arrived" : "STOPPED",
                 static_cast<double>(loop->move_arrived ? loop->move_end_cycle + 1 : r.last_cycle + 1) * kPeriod,
                 loop->move_planned, pauses);
     for (int q = 0; q < 3; ++q) {

@@ -1,5 +1,7 @@
 // spb move: a move of the simulated LWA4D ends on its target within every limit, in the closed-
 // form minimum time of its slowest joint; bad usage and targets outside the limits are exit 2.
+// With --drives sim the move runs in spb run's real-time loop (spb run --move-to) and arrives
+// within every bound; over CANopen the hil tests run it against spb virtual-arm.
 
 #include <gtest/gtest.h>
 
@@ -8,6 +10,7 @@
 #include <string>
 
 #include "support/run_command.hpp"
+#include "support/run_report.hpp"
 
 namespace {
 
@@ -47,6 +50,24 @@ TEST(Move, BadUsageAndTargetsOutsideTheLimitsAreRefused) {
   const auto r = run_command(spb_program() + " move --deg 0,0,0,130,0,0,0");
   EXPECT_EQ(r.exit_status, 2);
   EXPECT_NE(r.err.find("joint 4 at 130.000 deg is outside its limits"), std::string::npos) << r.err;
+}
+
+TEST(Move, AgainstTheSimulatedDrivesInRealTimeItArrivesWithinEveryBound) {
+  const auto r = run_command(spb_program() + " move --from-deg 10,20,-45,30,0,0,5 --deg 10,-5,45,60,20,30,-40 "
+                                             "--drives sim --rt --late-cycles 1000");
+  ASSERT_EQ(r.exit_status, 0) << r.out << r.err;
+  const spb::test::MoveReport move = spb::test::move_report(r.out);
+  ASSERT_TRUE(move.arrived) << r.out;
+  EXPECT_EQ(move.line.find("move: arrived after "), 0u) << move.line;
+  EXPECT_GE(move.took, move.planned);
+  EXPECT_LE(move.velocity, 100.0) << move.line;
+  EXPECT_LE(move.acceleration, 100.0) << move.line;
+  EXPECT_LE(move.jerk, 100.0) << move.line;
+  EXPECT_NE(r.out.find("ended: completed"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("drives disabled"), std::string::npos) << r.out;
+  const auto outside = run_command(spb_program() + " move --deg 0,0,0,130,0,0,0 --drives sim");
+  EXPECT_EQ(outside.exit_status, 2);
+  EXPECT_NE(outside.err.find("joint 4 at 130.000 deg is outside its limits"), std::string::npos) << outside.err;
 }
 
 }  // namespace

@@ -234,6 +234,26 @@ TEST_F(RunCanopenHil, MoveToStartFromNextToALimitAndFromTheFarSide) {
   }
 }
 
+// spb move over CANopen, for commissioning: the virtual arm at the zero configuration moves to
+// a configuration given in degrees and the run ends there, drives handed back.
+TEST_F(RunCanopenHil, SpbMoveTakesTheArmToAConfigurationAndHandsItBack) {
+  const std::string dir = spb::test::vm_out_dir();
+  ScrewRun r{{}, dir + "/move_canopen.candump", dir + "/move_canopen.csv"};
+  spb::test::CandumpRecorder dump(kIface, r.dump_log);
+  const pid_t arm = start_arm({}, kIface, "0,0,0,0,0,0,0");
+  r.ran = run_command(spb() + " move --deg 10,-5,45,60,20,30,-40 --drives canopen --iface " + kIface + kRunOptions +
+                      " --log " + r.telemetry);
+  std::this_thread::sleep_for(1s);
+  stop_process(arm);
+  EXPECT_TRUE(dump.stop()) << "no candump log";
+  std::printf("%s%s", r.ran.out.c_str(), r.ran.err.c_str());
+  ASSERT_EQ(r.ran.exit_status, 0) << r.ran.err;
+  EXPECT_NE(r.ran.out.find("ended: completed"), std::string::npos) << r.ran.out;
+  EXPECT_NE(r.ran.out.find("move: from 0.000,0.000,"), std::string::npos) << r.ran.out;
+  ASSERT_NO_FATAL_FAILURE(expect_move_within_bounds(r));
+  expect_bus_log_passes(r);
+}
+
 // Streamed waypoints over CANopen (issue 18): two laps of a 5 cm circle, 49 waypoints (three
 // times the stream's ring of 16), timed to the LWA4's joint limits by spb plan --robot lwa4d,
 // piped into spb run --stream - while the producer pauses for 3 s after waypoint 20. The arm

@@ -24,12 +24,15 @@ constexpr std::size_t kCommand = 12;
 
 MoveReport move_report(const std::string& out) {
   MoveReport r;
-  // The last "move to start:" line is the result (the first one says what is planned).
-  const auto at = out.rfind("move to start: ");
+  // The last "move to start:" (or, spb run --move-to, "move:") line is the result (the first
+  // one says what is planned).
+  const auto start = out.rfind("move to start: ");
+  const auto alone = out.rfind("\nmove: ");
+  const auto at = start != std::string::npos ? start : alone != std::string::npos ? alone + 1 : std::string::npos;
   if (at == std::string::npos) return r;
   r.line = out.substr(at, out.find('\n', at) - at);
   if (r.line.find(" peak command ") == std::string::npos) r.line.clear();
-  r.arrived = r.line.find("move to start: arrived after ") == 0;
+  r.arrived = r.line.find(": arrived after ") != std::string::npos;
   r.took = number_after(r.line, " after ");
   r.planned = number_after(r.line, "(planned ");
   r.velocity = number_after(r.line, "peak command velocity ");

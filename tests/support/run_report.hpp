@@ -9,7 +9,7 @@
 
 namespace spb::test {
 
-/// The "move to start: arrived after T s (planned P s); peak command velocity V % ...,
+/// The "move to start: arrived after T s (or, spb run --move-to, "move: arrived ...") (planned P s); peak command velocity V % ...,
 /// acceleration A % ..., jerk J % ..." line of spb run; NaN for what is missing.
 struct MoveReport {
   std::string line;  ///< the whole line ("" when absent)
