@@ -3,62 +3,9 @@
 // trajectory (trajectory.hpp) computed from speed and acceleration limits, so that the
 // trajectory respects every limit at every instant.
 //
-// Model (NOTES.md 5-7). Blend centres are the virtual waypoint at t0 + tb0/2, the interior
-// waypoints, and the virtual waypoint at tn - tbn/2. Between consecutive centres k, k+1 the
-// motion is a constant-axis, constant-speed segment of duration D_k with translation
-// v_k = (x_{k+1} - x_k)/D_k and rotation vector rate w_k = Log(q_{k+1} q_k*)/D_k (the virtual
-// segments at both ends are at rest). Blend windows must fit: (tb_k + tb_{k+1})/2 <= D_k.
-//
-// Translation inside blend j (tb = tb_j, v1 = v_{j-1}, v2 = v_j): constant acceleration
-// (v2 - v1)/tb, speed between |v1| and |v2|, deviation from x_j at t_j = |v2 - v1| tb/8. Exact.
-//
-// Rotation inside blend j. With tau the time since the blend start, sigma = tau/tb in [0, 1],
-// W1 = w1 tb/2, W2 = w2 tb/2, c_i = |W_i|, n_i = W_i/c_i, and the waypoint q_j as origin:
-//   A = Exp(-a n1) q_j,  a = c1 (1 - sigma)^2      (the first slerp, eq. 18)
-//   B = Exp( b n2) q_j,  b = c2 sigma^2            (the second slerp, eq. 19)
-//   q = Exp(s r) A,  r = Log(B A*),  s = u_j(sigma) = 2 sigma^2 or 1 - 2 (1 - sigma)^2  (eq. 20)
-// Primes are d/dsigma; omega = omega'/tb and alpha = alpha''/tb^2 in SI units.
-// Linear part. If n1 and n2 commute (parallel, or one side at rest as in the end blends) the
-// rotation vector is exactly phi = f1 W1 + f2 W2 with f1 = (s - 1)(1 - sigma)^2, f2 = s sigma^2:
-//   first half:  f1 = 2s^4 - 4s^3 + s^2 + 2s - 1,  f2 = 2s^4             (s = sigma)
-//   second half: f1 = -2p^4,  f2 = -(2p^4 - 4p^3 + p^2 + 2p - 1)        (p = 1 - sigma)
-// so omega_lin = (f1' w1 + f2' w2)/2 does not depend on tb (up to 4.4 % above max(|w1|, |w2|)
-// at an end blend, 4.8 % for two equal collinear segments) and alpha_lin = (f1'' w1 + f2'' w2)
-// /(2 tb) (3 |w|/tb at an end blend, 5 |w|/tb for a reversal). Its supremum over a piece of
-// width h around sigma_m is bounded by max(|P(m) +- P'(m) h/2|) + |P''| h^2/8 (P quadratic).
-// Remainder. In general alpha = J(z) z'' + J(z)' z' + omega_P x R_P omega_A + R_P alpha_A with
-// z = s r, J the left Jacobian of SO(3), P = Exp(z), omega_A = -a' n1, alpha_A = -a'' n1, and
-// r' = J^-1(r) omega_C, omega_C = b' n2 + a' R_C n1 (C = B A*). With rho >= |r| (|r| <= a + b),
-// kappa = (rho/2)/sin(rho/2) = ||J^-1(r)||, mu = ||J^-1(r) - I|| = sqrt((1 - (rho/2)cot(rho/2))^2
-// + rho^2/4), ||J(z) - I|| <= |z|/2, ||J(z)'|| <= |z'|/2 (J = int_0^1 exp(l [z]x) dl), ||R - I||
-// <= angle, and |r - r0| <= int_0^sigma |r' - r0'| (r = r0 = a n1 at sigma = 0), subtracting the
-// linear part leaves a remainder bounded on each piece by sums of products of the suprema of
-// a, b, |a'|, |b'|, a'', b'', s, |s'|, |s''| (monotone on each piece, so suprema sit at piece
-// ends); see spherical_blend_bound below for the exact sum. The remainder is O(c^2)/tb^2; the
-// bound is exact (remainder 0) when one side is at rest (end blends, pure translations) and
-// conservative otherwise: bound / true peak of |alpha| averages 1.05, 1.3, 2.0 and 3.4 for
-// c1 + c2 in [0, 0.1), [0.1, 0.5), [0.5, 1), [1, 2] (time_parameterization_test measures it
-// against the trajectory). Blends are capped at c1 + c2 <= kMaxBlendHalfAngle (so A.B > 0:
-// the third slerp never goes the long way).
-// Rotational deviation at t_j: q(t_j) is the geodesic midpoint of A and B, whose distances from
-// q_j are c1/4 and c2/4; by convexity of distance within pi/2 on S^3 it is at most (c1 + c2)/8.
-//
-// C2 profile (docs/c2-blends.md). Translation, exact: speed between |v1| and |v2|, peak
-// acceleration 1.5 |v2 - v1|/tb at the blend middle, peak jerk 6 |v2 - v1|/tb^2 at its ends,
-// deviation 3 |v2 - v1| tb/32. Rotation: q(t_j) is the geodesic midpoint of A and B, now
-// 3 c1/16 and 3 c2/16 from q_j, so the deviation is at most 3 (c1 + c2)/32. |omega|,
-// |d omega/dt| and the angular jerk come from c2_blend_bound: the trajectory's own exact
-// values at 65 instants of the blend, each raised by a quarter of the largest second
-// difference of its samples (the interpolation error h^2/8 |f''| with |f''| taken as twice
-// the sampled second differences over h^2). That margin assumes the sampled second
-// differences see the curvature; it is a dense-sample bound, not a proof like the
-// parabolic one above, and time_parameterization_test checks it against 513 samples.
-//
-// Search. Segment durations start at the speed limits; each pass sizes every blend to the
-// smallest tb meeting its acceleration limits (translation exactly, rotation with the certified
-// bound), then lengthens segments whose blends overlap, or whose blends cannot meet a limit at
-// any tb (angular speed overshoot, deviation, fixed blend time). O(n) per pass, a bounded number
-// of passes, no heap.
+// The model, the certified rotational bound, the C2 profile's dense-sample bound and the
+// search are derived in docs/time-parameterization.md (the names f1, f2, c1, c2, W1, W2 below
+// are that page's).
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -110,7 +57,7 @@ struct SphericalBlendBound {
   Scalar angular_jerk{};
 };
 
-/// Largest c1 + c2 (rad) of a rotational blend (see the header comment); keeps |r| < pi.
+/// Largest c1 + c2 (rad) of a rotational blend (docs/time-parameterization.md); keeps |r| < pi.
 template <class Scalar>
 inline constexpr Scalar kMaxBlendHalfAngle = Scalar(2);
 
@@ -122,7 +69,7 @@ using Vec3 = Eigen::Matrix<Scalar, 3, 1>;
 /// Pieces per half blend for the piecewise bounds; more is tighter and slower.
 inline constexpr int kBoundPieces = 12;
 
-/// f1 and f2 of the header comment and their derivatives 0..4 at sigma, on half `second`.
+/// f1 and f2 of docs/time-parameterization.md and their derivatives 0..4 at sigma, on half `second`.
 template <class Scalar>
 struct BlendShape {
   Scalar f1[5];
@@ -258,8 +205,8 @@ SphericalBlendBound<Scalar> spherical_blend_bound(const Eigen::Matrix<Scalar, 3,
 
 /// Bounds on |omega|, |alpha| and the angular jerk over the C2 blend between segments rotating
 /// at w_in and w_out (rad/s, world) with blend time tb (s, > 0), by the dense-sample rule of
-/// the header comment. Same domain as spherical_blend_bound (infinities outside it). No heap;
-/// fixed work (one small trajectory, 65 samples).
+/// docs/time-parameterization.md. Same domain as spherical_blend_bound (infinities outside
+/// it). No heap; fixed work (one small trajectory, 65 samples).
 template <class Scalar>
 SphericalBlendBound<Scalar> c2_blend_bound(const Eigen::Matrix<Scalar, 3, 1>& w_in,
                                            const Eigen::Matrix<Scalar, 3, 1>& w_out, Scalar tb) noexcept {
@@ -306,13 +253,14 @@ SphericalBlendBound<Scalar> c2_blend_bound(const Eigen::Matrix<Scalar, 3, 1>& w_
   return {peak[0] + curvature[0] / Scalar(4), peak[1] + curvature[1] / Scalar(4), peak[2] + curvature[2] / Scalar(4)};
 }
 
-/// Computes waypoint and blend times from limits for at most Capacity waypoints. Holds its
-/// work arrays (allocate it statically or as a member); no heap. Not real-time safe in the
-/// sense of a fixed per-cycle budget: O(n) work per pass, at most kMaxPasses passes.
-template <int Capacity, class Scalar = double>
-class TimeParameterization {
+/// Computes waypoint and blend times from limits, in its owner's work arrays: the algorithm
+/// (time_parameterization.cpp, the derivation in docs/time-parameterization.md) is compiled once
+/// per Scalar, and TimeParameterization<Capacity, Scalar> below owns the arrays for at most
+/// Capacity waypoints (allocate it statically or as a member); no heap. Not real-time safe in
+/// the sense of a fixed per-cycle budget: O(n) work per pass, at most kMaxPasses passes.
+template <class Scalar>
+class BasicTimeParameterization {
  public:
-  static_assert(Capacity >= 2, "a trajectory needs at least two waypoints");
   using Vec3 = detail::Vec3<Scalar>;
   static constexpr int kMaxPasses = 400;
   /// Iterations of the per-blend search for the rotational blend time.
@@ -323,47 +271,53 @@ class TimeParameterization {
 
   /// Times the waypoints with one set of limits. Writes out[0..n) with t (t0 = 0) and tb.
   /// Errors (index = offending waypoint, or -1): TooFewWaypoints, CapacityExceeded (more than
-  /// Capacity waypoints or out too small), NonFinite, NotUnitQuaternion, NonPositiveBlend
+  /// capacity() waypoints or out too small), NonFinite, NotUnitQuaternion, NonPositiveBlend
   /// (negative blend_time), InfeasibleLimits (a limit or deviation <= 0, or no timing found),
   /// ZeroLengthSegment (waypoint equal to the previous one in position and orientation),
   /// InvalidArgument (a finite jerk limit with the parabolic profile, whose jerk is unbounded).
   /// The times are for the given profile: generate the trajectory with the same one.
   Status compute(std::span<const PoseWaypoint<Scalar>> waypoints, const MotionLimits<Scalar>& limits,
-                 std::span<Waypoint<Scalar>> out, BlendProfile profile = BlendProfile::Parabolic) noexcept {
-    profile_ = profile;
-    return run(waypoints, &limits, 0, out);
-  }
+                 std::span<Waypoint<Scalar>> out, BlendProfile profile = BlendProfile::Parabolic) noexcept;
 
   /// As above with limits per waypoint (limits.size() == waypoints.size(), else
   /// InvalidArgument): waypoint j's limits hold on its blend and on both adjacent segments.
-  Status compute(std::span<const PoseWaypoint<Scalar>> waypoints,
-                 std::span<const MotionLimits<Scalar>> limits,
-                 std::span<Waypoint<Scalar>> out, BlendProfile profile = BlendProfile::Parabolic) noexcept {
-    if (limits.size() != waypoints.size()) return {Error::InvalidArgument, -1};
-    profile_ = profile;
-    return run(waypoints, limits.data(), 1, out);
-  }
+  Status compute(std::span<const PoseWaypoint<Scalar>> waypoints, std::span<const MotionLimits<Scalar>> limits,
+                 std::span<Waypoint<Scalar>> out, BlendProfile profile = BlendProfile::Parabolic) noexcept;
 
   /// Passes the last successful compute() needed.
   [[nodiscard]] int passes() const noexcept { return passes_; }
+  /// Most waypoints a compute() takes.
+  [[nodiscard]] int capacity() const noexcept { return capacity_; }
+
+ protected:
+  /// The owner's work arrays, each of capacity elements.
+  struct Buffers {
+    Eigen::Quaternion<Scalar>* q;
+    Vec3* dx;
+    Vec3* rv;
+    Scalar* d;
+    Scalar* tb;
+    Scalar* grow;
+  };
+  BasicTimeParameterization(int capacity, const Buffers& b) noexcept
+      : capacity_(capacity), q_(b.q), dx_(b.dx), rv_(b.rv), d_(b.d), tb_(b.tb), grow_(b.grow) {}
+  BasicTimeParameterization(const BasicTimeParameterization&) = delete;
+  BasicTimeParameterization& operator=(const BasicTimeParameterization&) = delete;
+  ~BasicTimeParameterization() = default;
+  void copy_state(const BasicTimeParameterization& other) noexcept {
+    passes_ = other.passes_;
+    profile_ = other.profile_;
+  }
 
  private:
   static constexpr Scalar kEps = std::numeric_limits<Scalar>::epsilon();
   // Same tolerance as Trajectory::kUnitNormTolerance.
   static constexpr Scalar kUnitTolerance = std::is_same_v<Scalar, float> ? Scalar(1e-5) : Scalar(1e-6);
 
-  static bool finite_limits(const MotionLimits<Scalar>& l) noexcept {
-    return std::isfinite(l.max_speed) && std::isfinite(l.max_accel) && std::isfinite(l.max_angular_speed) &&
-           std::isfinite(l.max_angular_accel) && !std::isnan(l.max_jerk) && !std::isnan(l.max_angular_jerk);
-  }
-  static bool positive_limits(const MotionLimits<Scalar>& l) noexcept {
-    return l.max_speed > 0 && l.max_accel > 0 && l.max_angular_speed > 0 && l.max_angular_accel > 0 &&
-           l.max_jerk > 0 && l.max_angular_jerk > 0;
-  }
+  static bool finite_limits(const MotionLimits<Scalar>& l) noexcept;
+  static bool positive_limits(const MotionLimits<Scalar>& l) noexcept;
   bool c2() const noexcept { return profile_ == BlendProfile::C2; }
-  SphericalBlendBound<Scalar> rotation_bound(const Vec3& w1, const Vec3& w2, Scalar tb) const noexcept {
-    return c2() ? c2_blend_bound(w1, w2, tb) : spherical_blend_bound(w1, w2, tb);
-  }
+  SphericalBlendBound<Scalar> rotation_bound(const Vec3& w1, const Vec3& w2, Scalar tb) const noexcept;
 
   struct BlendOutcome {
     Scalar tb = 0;
@@ -373,220 +327,62 @@ class TimeParameterization {
 
   // Smallest feasible blend for waypoint j with the current segment durations, or the factors
   // by which its adjacent segments must slow down before one exists.
-  BlendOutcome size_blend(int j, int n, const PoseWaypoint<Scalar>& wp, const MotionLimits<Scalar>& l) const noexcept {
-    constexpr Scalar kInf = std::numeric_limits<Scalar>::infinity();
-    const Scalar min_grow = Scalar(1) + Scalar(64) * kEps;
-    const Vec3 zero = Vec3::Zero();
-    const Vec3 v1 = j > 0 ? Vec3(dx_[j - 1] / d_[j - 1]) : zero;
-    const Vec3 v2 = j < n - 1 ? Vec3(dx_[j] / d_[j]) : zero;
-    const Vec3 w1 = j > 0 ? Vec3(rv_[j - 1] / d_[j - 1]) : zero;
-    const Vec3 w2 = j < n - 1 ? Vec3(rv_[j] / d_[j]) : zero;
-    const bool interior = j > 0 && j < n - 1;
-    const Scalar dv = (v2 - v1).norm();
-    const Scalar ws = w1.norm() + w2.norm();
-    BlendOutcome o;
-    // Upper limits on tb: the deviations (interior waypoints) and the half-angle cap.
-    Scalar hi_dev = kInf;
-    // Deviation and peaks per unit |v2 - v1| (translation) and ws tb (rotation) by profile.
-    const Scalar dev_trans = c2() ? Scalar(32) / Scalar(3) : Scalar(8);
-    const Scalar dev_rot = c2() ? Scalar(64) / Scalar(3) : Scalar(16);
-    if (interior && std::isfinite(wp.max_deviation) && dv > 0) hi_dev = dev_trans * wp.max_deviation / dv;
-    if (interior && std::isfinite(wp.max_angular_deviation) && ws > 0)
-      hi_dev = std::min(hi_dev, dev_rot * wp.max_angular_deviation / ws);
-    const Scalar hi_cap = ws > 0 ? Scalar(2) * kMaxBlendHalfAngle<Scalar> / ws * (Scalar(1) - Scalar(64) * kEps) : kInf;
-    const Scalar lo_trans = c2() ? std::max(Scalar(1.5) * dv / l.max_accel, std::sqrt(Scalar(6) * dv / l.max_jerk))
-                                 : dv / l.max_accel;
-    auto slow_both = [&](Scalar g) {
-      o.grow_in = o.grow_out = std::max(g, min_grow);
-      return o;
-    };
-    // Rotation-only trouble: slow the side(s) rotating at least half as fast as the faster.
-    auto slow_rotation = [&](Scalar g) {
-      g = std::min(std::max(g, Scalar(1.001)), Scalar(2));
-      const Scalar top = std::max(w1.norm(), w2.norm());
-      if (w1.norm() >= top / Scalar(2)) o.grow_in = g;
-      if (w2.norm() >= top / Scalar(2)) o.grow_out = g;
-      return o;
-    };
-    auto ratio = [&](const SphericalBlendBound<Scalar>& b) {
-      return std::max({b.angular_accel / l.max_angular_accel, b.angular_speed / l.max_angular_speed,
-                       b.angular_jerk / l.max_angular_jerk});
-    };
-    // Every rotational limit holds on the blend.
-    auto meets = [&](const SphericalBlendBound<Scalar>& b) {
-      return b.angular_accel <= l.max_angular_accel && b.angular_speed <= l.max_angular_speed &&
-             b.angular_jerk <= l.max_angular_jerk;
-    };
-    if (wp.blend_time > 0) {
-      // Fixed tb: with tb fixed, slowing both sides by g divides every rate by at least g.
-      o.tb = wp.blend_time;
-      Scalar g = std::max({Scalar(1), lo_trans / o.tb, o.tb / hi_dev, o.tb / hi_cap});
-      if (c2() && dv > 0) g = std::max(g, Scalar(6) * dv / (o.tb * o.tb * l.max_jerk));
-      if (ws > 0 && o.tb <= hi_cap) g = std::max(g, ratio(rotation_bound(w1, w2, o.tb)));
-      return g > 1 ? slow_both(g) : o;
-    }
-    const Scalar floor_tb =
-        kMinBlendFraction * std::min(j > 0 ? d_[j - 1] : d_[j], j < n - 1 ? d_[j] : d_[j - 1]);
-    Scalar tb = std::max(lo_trans, floor_tb);
-    if (ws > 0) {
-      // The linear part of the bound is exactly K1/tb for the acceleration and constant for
-      // the speed: evaluated at a tiny tb it gives a lower limit on tb and the speed overshoot.
-      const Scalar ref_tb = Scalar(1e-3) * hi_cap;
-      const SphericalBlendBound<Scalar> ref = rotation_bound(w1, w2, ref_tb);
-      if (ref.angular_speed > l.max_angular_speed) {
-        o.tb = std::min(tb, hi_cap);
-        return slow_both(ref.angular_speed / l.max_angular_speed * (Scalar(1) + Scalar(1e-9)));
-      }
-      tb = std::max({tb, ref.angular_accel * ref_tb / l.max_angular_accel,
-                     std::sqrt(ref.angular_jerk / l.max_angular_jerk) * ref_tb});
-      // Fixed point tb <- tb * alpha_bound(tb) / alpha_max (exact for bounds K1/tb + K2),
-      // forced upward by a step that doubles after a few iterations so that it ends.
-      Scalar step = std::max(Scalar(1e-7), Scalar(64) * kEps);
-      bool found = false;
-      Scalar last = tb;
-      for (int it = 0; it < kMaxBlendIterations && tb <= hi_cap; ++it) {
-        const SphericalBlendBound<Scalar> b = rotation_bound(w1, w2, tb);
-        last = tb;
-        if (meets(b)) {
-          found = true;
-          break;
-        }
-        if (b.angular_speed > l.max_angular_speed) break;  // grows with tb: no larger tb helps
-        tb = std::max({tb * b.angular_accel / l.max_angular_accel,
-                       tb * std::sqrt(b.angular_jerk / l.max_angular_jerk), tb * (Scalar(1) + step)});
-        if (it >= 8) step *= Scalar(2);
-      }
-      if (!found) {
-        // Slowing both sides and the blend by g keeps c1, c2 and divides alpha by g^2.
-        o.tb = std::min(last, hi_cap);
-        const Scalar r = ratio(rotation_bound(w1, w2, o.tb));
-        return slow_rotation(std::isfinite(r) ? std::sqrt(r) : Scalar(1.1));
-      }
-    }
-    if (tb > hi_dev) {
-      // Slowing both sides by g divides the needed tb by g and multiplies hi_dev by g.
-      o.tb = hi_dev;
-      return slow_both(std::max(std::sqrt(tb / hi_dev), Scalar(1.001)));
-    }
-    o.tb = tb;
-    return o;
-  }
-
-  // Writes t and tb. Rounding in t_(k+1) = t_k + duration can make touching blend windows
-  // overlap by an ulp in the trajectory's own check, so t_(k+1) is nudged up until it passes.
-  Status write_times(std::span<const PoseWaypoint<Scalar>> wps, int n, std::span<Waypoint<Scalar>> out) noexcept {
-    const int m = n - 1;
-    const Scalar half = Scalar(0.5);
-    Scalar t = 0;
-    for (int j = 0; j < n; ++j) {
-      Waypoint<Scalar>& o = out[static_cast<std::size_t>(j)];
-      o.tb = tb_[j];
-      o.x = wps[static_cast<std::size_t>(j)].x;
-      o.q = q_[j];
-      if (j > 0) {
-        const Waypoint<Scalar>& p = out[static_cast<std::size_t>(j - 1)];
-        const Scalar end_prev = j - 1 == 0 ? p.t + p.tb : p.t + half * p.tb;
-        for (int ulp = 0; ulp < 64; ++ulp) {
-          const Scalar begin = j == m ? t - o.tb : t - half * o.tb;
-          if (end_prev <= begin && t > p.t) break;
-          t = std::nextafter(t, std::numeric_limits<Scalar>::infinity());
-        }
-      }
-      o.t = t;
-      if (!std::isfinite(o.t) || !std::isfinite(o.tb) || !(o.tb > 0)) return {Error::InfeasibleLimits, j};
-      if (j < m) {
-        Scalar seg = d_[j];
-        if (j == 0) seg += tb_[0] * half;
-        if (j == m - 1) seg += tb_[n - 1] * half;
-        t += seg;
-      }
-    }
-    return {};
-  }
-
+  BlendOutcome size_blend(int j, int n, const PoseWaypoint<Scalar>& wp, const MotionLimits<Scalar>& l) const noexcept;
+  // Writes t and tb (see the source).
+  Status write_times(std::span<const PoseWaypoint<Scalar>> wps, int n, std::span<Waypoint<Scalar>> out) noexcept;
   Status run(std::span<const PoseWaypoint<Scalar>> wps, const MotionLimits<Scalar>* limits, int stride,
-             std::span<Waypoint<Scalar>> out) noexcept {
-    const std::size_t count = wps.size();
-    if (count < 2) return {Error::TooFewWaypoints, -1};
-    if (count > static_cast<std::size_t>(Capacity)) return {Error::CapacityExceeded, Capacity};
-    if (out.size() < count) return {Error::CapacityExceeded, static_cast<std::int32_t>(out.size())};
-    const int n = static_cast<int>(count);
-    auto lim = [&](int j) -> const MotionLimits<Scalar>& { return limits[j * stride]; };
-    for (int j = 0; j < n; ++j) {
-      const PoseWaypoint<Scalar>& w = wps[static_cast<std::size_t>(j)];
-      const MotionLimits<Scalar>& l = lim(j);
-      if (!w.x.allFinite() || !w.q.coeffs().allFinite() || std::isnan(w.blend_time) ||
-          std::isnan(w.max_deviation) || std::isnan(w.max_angular_deviation) || !std::isfinite(w.blend_time)) {
-        return {Error::NonFinite, j};
-      }
-      if (!finite_limits(l)) return {Error::NonFinite, stride ? j : -1};
-      if (!positive_limits(l)) return {Error::InfeasibleLimits, stride ? j : -1};
-      if (!c2() && (std::isfinite(l.max_jerk) || std::isfinite(l.max_angular_jerk))) {
-        return {Error::InvalidArgument, stride ? j : -1};
-      }
-      if (std::abs(w.q.norm() - Scalar(1)) > kUnitTolerance) return {Error::NotUnitQuaternion, j};
-      if (w.blend_time < 0) return {Error::NonPositiveBlend, j};
-      if (!(w.max_deviation > 0) || !(w.max_angular_deviation > 0)) return {Error::InfeasibleLimits, j};
-      q_[j] = w.q.normalized();
-      if (j > 0 && q_[j - 1].dot(q_[j]) < 0) q_[j].coeffs() = -q_[j].coeffs();
-    }
-    for (int k = 0; k + 1 < n; ++k) {
-      const auto& a = wps[static_cast<std::size_t>(k)];
-      const auto& b = wps[static_cast<std::size_t>(k + 1)];
-      dx_[k] = b.x - a.x;
-      rv_[k] = rotation_vector(Eigen::Quaternion<Scalar>(q_[k + 1] * q_[k].conjugate()));
-      const Scalar len = dx_[k].norm();
-      const Scalar ang = rv_[k].norm();
-      const Scalar scale = Scalar(1) + std::max(a.x.norm(), b.x.norm());
-      if (len <= Scalar(16) * kEps * scale && ang <= Scalar(16) * kEps) {
-        return {Error::ZeroLengthSegment, k + 1};
-      }
-      if (len <= Scalar(16) * kEps * scale) dx_[k].setZero();
-      if (ang <= Scalar(16) * kEps) rv_[k].setZero();
-      const MotionLimits<Scalar>& la = lim(k);
-      const MotionLimits<Scalar>& lb = lim(k + 1);
-      d_[k] = std::max(dx_[k].norm() / std::min(la.max_speed, lb.max_speed),
-                       rv_[k].norm() / std::min(la.max_angular_speed, lb.max_angular_speed));
-      if (!(d_[k] > 0) || !std::isfinite(d_[k])) return {Error::InfeasibleLimits, k + 1};
-    }
-    const int m = n - 1;
-    for (int pass = 0; pass < kMaxPasses; ++pass) {
-      for (int k = 0; k < m; ++k) grow_[k] = 1;
-      for (int j = 0; j < n; ++j) {
-        const BlendOutcome o = size_blend(j, n, wps[static_cast<std::size_t>(j)], lim(j));
-        tb_[j] = o.tb;
-        if (j > 0) grow_[j - 1] = std::max(grow_[j - 1], o.grow_in);
-        if (j < m) grow_[j] = std::max(grow_[j], o.grow_out);
-      }
-      bool done = true;
-      for (int k = 0; k < m; ++k) {
-        const Scalar ratio = (tb_[k] + tb_[k + 1]) / (Scalar(2) * d_[k]);
-        if (ratio > Scalar(1) - Scalar(16) * kEps) {
-          grow_[k] = std::max(grow_[k], std::max(std::sqrt(ratio), Scalar(1)) * (Scalar(1) + Scalar(1e-6)));
-        }
-        if (grow_[k] > 1) done = false;
-      }
-      if (done) {
-        passes_ = pass + 1;
-        return write_times(wps, n, out);
-      }
-      for (int k = 0; k < m; ++k) {
-        d_[k] *= grow_[k];
-        if (!std::isfinite(d_[k])) return {Error::InfeasibleLimits, k + 1};
-      }
-    }
-    return {Error::InfeasibleLimits, -1};
-  }
+             std::span<Waypoint<Scalar>> out) noexcept;
 
-  static constexpr std::size_t kStorage = static_cast<std::size_t>(Capacity);
-  Eigen::Quaternion<Scalar> q_[kStorage];
-  Vec3 dx_[kStorage];
-  Vec3 rv_[kStorage];
-  Scalar d_[kStorage] = {};
-  Scalar tb_[kStorage] = {};
-  Scalar grow_[kStorage] = {};
+  int capacity_;
+  Eigen::Quaternion<Scalar>* q_;
+  Vec3* dx_;
+  Vec3* rv_;
+  Scalar* d_;
+  Scalar* tb_;
+  Scalar* grow_;
   int passes_ = 0;
   BlendProfile profile_ = BlendProfile::Parabolic;
 };
+
+/// A BasicTimeParameterization with its work arrays for at most Capacity waypoints. Copies
+/// are independent.
+template <int Capacity, class Scalar = double>
+class TimeParameterization final : public BasicTimeParameterization<Scalar> {
+  static_assert(Capacity >= 2, "a trajectory needs at least two waypoints");
+  using Base = BasicTimeParameterization<Scalar>;
+
+ public:
+  TimeParameterization() noexcept : Base(Capacity, buffers()) {}
+  TimeParameterization(const TimeParameterization& other) noexcept
+      : Base(Capacity, buffers()), storage_(other.storage_) {
+    this->copy_state(other);
+  }
+  TimeParameterization& operator=(const TimeParameterization& other) noexcept {
+    storage_ = other.storage_;
+    this->copy_state(other);
+    return *this;
+  }
+  ~TimeParameterization() = default;
+
+ private:
+  static constexpr std::size_t kStorage = static_cast<std::size_t>(Capacity);
+  struct Storage {
+    std::array<Eigen::Quaternion<Scalar>, kStorage> q{};
+    std::array<typename Base::Vec3, kStorage> dx{};
+    std::array<typename Base::Vec3, kStorage> rv{};
+    std::array<Scalar, kStorage> d{};
+    std::array<Scalar, kStorage> tb{};
+    std::array<Scalar, kStorage> grow{};
+  };
+  typename Base::Buffers buffers() noexcept {
+    return {storage_.q.data(), storage_.dx.data(), storage_.rv.data(),
+            storage_.d.data(), storage_.tb.data(), storage_.grow.data()};
+  }
+
+  Storage storage_;
+};
+
+extern template class BasicTimeParameterization<double>;
+extern template class BasicTimeParameterization<float>;
 
 }  // namespace spb
