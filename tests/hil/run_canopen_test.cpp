@@ -17,6 +17,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <functional>
 #include <string>
 #include <thread>
 #include <utility>
@@ -104,25 +105,24 @@ class RunCanopenHil : public ::testing::Test {
     return pid;
   }
 
-  struct ScrewRun {
+  struct BusRun {
     spb::test::CommandResult ran;
     std::string dump_log;
     std::string telemetry;
   };
-  // The screw task over vcan0 against a virtual arm started with `arm_args` (standing at
-  // `from_deg`, default the start configuration), `spb run` given `run_args` besides the
-  // common ones, the bus recorded as `name`.candump and the telemetry as `name`.csv. The bus
-  // is recorded for over three times the drives' master heartbeat timeout (300 ms) after the
-  // run: handed back, they must not report its loss.
-  ScrewRun screw(const std::string& name, std::vector<std::string> arm_args, const std::string& run_args,
-                 const std::string& from_deg = {}) {
+  // `command(telemetry)` (a shell command that logs to `telemetry`) over vcan0 against a
+  // virtual arm started with `arm_args`, standing at `from_deg` (default the start
+  // configuration); the bus recorded as `name`.candump and the telemetry as `name`.csv. The
+  // bus is recorded for over three times the drives' master heartbeat timeout (300 ms) after
+  // the run: handed back, they must not report its loss.
+  BusRun bus_run(const std::string& name, std::vector<std::string> arm_args, const std::string& from_deg,
+                 const std::function<std::string(const std::string&)>& command) {
     const std::string dir = spb::test::vm_out_dir();
-    ScrewRun r{{}, dir + "/" + name + ".candump", dir + "/" + name + ".csv"};
+    BusRun r{{}, dir + "/" + name + ".candump", dir + "/" + name + ".csv"};
     spb::test::CandumpRecorder dump(kIface, r.dump_log);
     const pid_t arm = start_arm(std::move(arm_args), kIface, from_deg);
     const auto t0 = std::chrono::steady_clock::now();
-    r.ran = run_command(spb() + " run --task screw --drives canopen --iface " + kIface + run_args + kRunOptions +
-                        " --log " + r.telemetry);
+    r.ran = run_command(command(r.telemetry));
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::this_thread::sleep_for(1s);
     stop_process(arm);
@@ -130,15 +130,23 @@ class RunCanopenHil : public ::testing::Test {
     std::printf("%s%s%s run: %.1f s\n", r.ran.out.c_str(), r.ran.err.c_str(), name.c_str(), seconds);
     return r;
   }
+  // The screw task, `spb run` given `run_args` besides the common ones.
+  BusRun screw(const std::string& name, std::vector<std::string> arm_args, const std::string& run_args,
+               const std::string& from_deg = {}) {
+    return bus_run(name, std::move(arm_args), from_deg, [&](const std::string& telemetry) {
+      return spb() + " run --task screw --drives canopen --iface " + kIface + run_args + kRunOptions + " --log " +
+             telemetry;
+    });
+  }
   // The bus log passes the independent checker, hand-back included.
-  static void expect_bus_log_passes(const ScrewRun& r) {
+  static void expect_bus_log_passes(const BusRun& r) {
     const std::string check = "python3 " + std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py " +
                               r.dump_log + " --nodes 3-9 --sync-period-ms 4 --released";
     EXPECT_EQ(std::system(check.c_str()), 0) << check;
   }
   // The run completed the 11.3 s task within the tracking bounds, and its bus log passes the
   // independent checker, hand-back included.
-  static void expect_completed_within_bounds(const ScrewRun& r) {
+  static void expect_completed_within_bounds(const BusRun& r) {
     ASSERT_EQ(r.ran.exit_status, 0) << r.ran.err;
     EXPECT_NE(r.ran.out.find("ended: completed"), std::string::npos) << r.ran.out;
     const Telemetry t = read_telemetry(r.telemetry);
@@ -154,7 +162,7 @@ class RunCanopenHil : public ::testing::Test {
   // acceleration and jerk of each command over the time since the last, within 100 %), and in
   // its log (every command within the velocity and acceleration limits, the move, the
   // hand-over to the task and the task). Time-optimal, so some joint nears its velocity limit.
-  static void expect_move_within_bounds(const ScrewRun& r) {
+  static void expect_move_within_bounds(const BusRun& r) {
     const spb::test::MoveReport move = spb::test::move_report(r.ran.out);
     ASSERT_TRUE(move.arrived) << r.ran.out;
     EXPECT_GE(move.took, move.planned) << move.line;
@@ -174,7 +182,7 @@ class RunCanopenHil : public ::testing::Test {
 };
 
 TEST_F(RunCanopenHil, ScrewTaskCompletesWithinBoundsAndTheBusLogPassesTheIndependentCheck) {
-  const ScrewRun r = screw("run_canopen", {}, "");
+  const BusRun r = screw("run_canopen", {}, "");
   ASSERT_NO_FATAL_FAILURE(expect_completed_within_bounds(r));
   EXPECT_NE(r.ran.out.find("drives disabled"), std::string::npos) << r.ran.out;
 }
@@ -184,7 +192,7 @@ TEST_F(RunCanopenHil, ScrewTaskCompletesWithinBoundsAndTheBusLogPassesTheIndepen
 // completes within the same bounds.
 TEST_F(RunCanopenHil, ScrewTaskWithThePrlPlusConfigurationFromItsFile) {
   const std::string file = std::string(SPB_SOURCE_DIR) + "/config/prl_plus.dcf";
-  const ScrewRun r = screw("run_canopen_dcf", {"--drive-config", file}, " --drive-config " + file);
+  const BusRun r = screw("run_canopen_dcf", {"--drive-config", file}, " --drive-config " + file);
   ASSERT_NO_FATAL_FAILURE(expect_completed_within_bounds(r));
   EXPECT_NE(r.ran.out.find("in interpolated position mode"), std::string::npos) << r.ran.out;
   EXPECT_NE(r.ran.out.find("start-up objects and PDO mappings from " + file), std::string::npos) << r.ran.out;
@@ -199,7 +207,7 @@ TEST_F(RunCanopenHil, ScrewTaskInCspModeCompletesWithinTheSameBounds) {
   // one instant, each without motion: its lag then grows by one exchange of motion per SYNC
   // held back (up to 0.3 degrees each). A window of 10 degrees, inside the run's tracking
   // bound, keeps that VM artefact from ending the run; the window itself is unit-tested.
-  const ScrewRun r = screw("run_canopen_csp", {"--csp", "--following-error-window", "10000"}, " --mode csp");
+  const BusRun r = screw("run_canopen_csp", {"--csp", "--following-error-window", "10000"}, " --mode csp");
   ASSERT_NO_FATAL_FAILURE(expect_completed_within_bounds(r));
   EXPECT_NE(r.ran.out.find("cyclic synchronous position mode"), std::string::npos) << r.ran.out;
   EXPECT_NE(r.ran.out.find("drives disabled"), std::string::npos) << r.ran.out;
@@ -212,7 +220,7 @@ TEST_F(RunCanopenHil, ScrewTaskInCspModeCompletesWithinTheSameBounds) {
 // space over the bus (ip targets), then runs the whole screw task, within the task's bounds,
 // the move within every joint limit, and the bus log passes the checker.
 TEST_F(RunCanopenHil, MoveToStartFromAwayThenTheWholeScrewTask) {
-  const ScrewRun r = screw("run_canopen_move", {}, " --move-to-start", "0,0,0,0,0,0,0");
+  const BusRun r = screw("run_canopen_move", {}, " --move-to-start", "0,0,0,0,0,0,0");
   ASSERT_NO_FATAL_FAILURE(expect_move_within_bounds(r));
   ASSERT_NO_FATAL_FAILURE(expect_completed_within_bounds(r));
   EXPECT_NE(r.ran.out.find("move to start: from 0.000,0.000,"), std::string::npos) << r.ran.out;
@@ -226,7 +234,7 @@ TEST_F(RunCanopenHil, MoveToStartFromNextToALimitAndFromTheFarSide) {
                                                         {"far_side", "-120,-60,90,-30,150,-100,160"}};
   for (const auto& [name, from] : starts) {
     SCOPED_TRACE(name);
-    const ScrewRun r = screw(std::string("run_canopen_move_") + name, {}, " --move-to-start --duration 0.5", from);
+    const BusRun r = screw(std::string("run_canopen_move_") + name, {}, " --move-to-start --duration 0.5", from);
     ASSERT_EQ(r.ran.exit_status, 0) << r.ran.err;
     EXPECT_NE(r.ran.out.find("ended: completed"), std::string::npos) << r.ran.out;
     ASSERT_NO_FATAL_FAILURE(expect_move_within_bounds(r));
@@ -237,16 +245,10 @@ TEST_F(RunCanopenHil, MoveToStartFromNextToALimitAndFromTheFarSide) {
 // spb move over CANopen, for commissioning: the virtual arm at the zero configuration moves to
 // a configuration given in degrees and the run ends there, drives handed back.
 TEST_F(RunCanopenHil, SpbMoveTakesTheArmToAConfigurationAndHandsItBack) {
-  const std::string dir = spb::test::vm_out_dir();
-  ScrewRun r{{}, dir + "/move_canopen.candump", dir + "/move_canopen.csv"};
-  spb::test::CandumpRecorder dump(kIface, r.dump_log);
-  const pid_t arm = start_arm({}, kIface, "0,0,0,0,0,0,0");
-  r.ran = run_command(spb() + " move --deg 10,-5,45,60,20,30,-40 --drives canopen --iface " + kIface + kRunOptions +
-                      " --log " + r.telemetry);
-  std::this_thread::sleep_for(1s);
-  stop_process(arm);
-  EXPECT_TRUE(dump.stop()) << "no candump log";
-  std::printf("%s%s", r.ran.out.c_str(), r.ran.err.c_str());
+  const BusRun r = bus_run("move_canopen", {}, "0,0,0,0,0,0,0", [](const std::string& telemetry) {
+    return spb() + " move --deg 10,-5,45,60,20,30,-40 --drives canopen --iface " + kIface + kRunOptions + " --log " +
+           telemetry;
+  });
   ASSERT_EQ(r.ran.exit_status, 0) << r.ran.err;
   EXPECT_NE(r.ran.out.find("ended: completed"), std::string::npos) << r.ran.out;
   EXPECT_NE(r.ran.out.find("move: from 0.000,0.000,"), std::string::npos) << r.ran.out;
@@ -280,19 +282,14 @@ TEST_F(RunCanopenHil, StreamedWaypointsWithAPausedProducerComplete) {
   const auto start = run_command(spb() + " run --stream " + timed + " --print-start");
   ASSERT_EQ(start.exit_status, 0) << start.err;
 
-  ScrewRun r{{}, dir + "/run_canopen_stream.candump", dir + "/run_canopen_stream.csv"};
-  spb::test::CandumpRecorder dump(kIface, r.dump_log);
-  const pid_t arm = start_arm({}, kIface, lines(start.out).at(0));
   // The header and waypoints 1-20; once the arm has moved for half a second (500 rows in the
   // log; the bring-up of the drives before that takes seconds in the VM) a pause of 3 s, past
   // the 2.4 s at which the path reaches waypoint 19; then waypoints 21-49.
-  r.ran = run_command("{ head -21 " + timed + "; until [ \"$(cat " + r.telemetry +
-                      " 2>/dev/null | wc -l)\" -ge 500 ]; do sleep 0.1; done; sleep 3; tail -n +22 " + timed + "; } | " + spb() +
-                      " run --stream - --drives canopen --iface " + kIface + kRunOptions + " --log " + r.telemetry);
-  std::this_thread::sleep_for(1s);
-  stop_process(arm);
-  EXPECT_TRUE(dump.stop()) << "no candump log";
-  std::printf("%s%s", r.ran.out.c_str(), r.ran.err.c_str());
+  const BusRun r = bus_run("run_canopen_stream", {}, lines(start.out).at(0), [&](const std::string& telemetry) {
+    return "{ head -21 " + timed + "; until [ \"$(cat " + telemetry +
+           " 2>/dev/null | wc -l)\" -ge 500 ]; do sleep 0.1; done; sleep 3; tail -n +22 " + timed + "; } | " + spb() +
+           " run --stream - --drives canopen --iface " + kIface + kRunOptions + " --log " + telemetry;
+  });
   ASSERT_EQ(r.ran.exit_status, 0) << r.ran.err;
   EXPECT_NE(r.ran.out.find("ended: completed"), std::string::npos) << r.ran.out;
   EXPECT_NE(r.ran.out.find("stream: 49 waypoints read from -, 0 bad lines skipped, 0 refused by the stream; starved 1 time,"),
