@@ -47,6 +47,7 @@ Status SdoClient::bind(CanBus& bus, std::uint8_t node, Nanoseconds timeout) noex
   timeout_ = timeout;
   state_ = State::Idle;
   op_ = Op::None;
+  late_expected_ = false;
   return {};
 }
 
@@ -149,7 +150,13 @@ Status SdoClient::upload(std::uint16_t index, std::uint8_t sub, Nanoseconds now)
 }
 
 void SdoClient::update(Nanoseconds now) noexcept {
-  if (state_ == State::Busy && now > deadline_) fail(Error::Timeout, sdo_abort::kTimeout, true);
+  if (state_ != State::Busy || now <= deadline_) return;
+  if (op_ == Op::UploadInitiate || op_ == Op::DownloadInitiate) {
+    late_expected_ = true;  // the server may still answer this one: see handle()
+    late_index_ = index_;
+    late_sub_ = sub_;
+  }
+  fail(Error::Timeout, sdo_abort::kTimeout, true);
 }
 
 bool SdoClient::handle(const CanFrame& f, Nanoseconds now) noexcept {
@@ -161,6 +168,12 @@ bool SdoClient::handle(const CanFrame& f, Nanoseconds now) noexcept {
   }
   const std::uint8_t cs = f.data[0];
   const bool addressed = get_u16(&f.data[1]) == index_ && f.data[3] == sub_;
+  const bool initiate_reply = (cs & 0xE0U) == kScsUploadInitiate || cs == kScsDownloadInitiate;
+  if (late_expected_ && !addressed && (initiate_reply || cs == kCsAbort) && get_u16(&f.data[1]) == late_index_ &&
+      f.data[3] == late_sub_) {
+    late_expected_ = false;  // the late answer to the request that timed out: not this transfer's
+    return true;
+  }
   if (cs == kCsAbort) {
     fail(Error::Aborted, get_u32(&f.data[4]), false);
     return true;
@@ -195,7 +208,6 @@ bool SdoClient::handle(const CanFrame& f, Nanoseconds now) noexcept {
   }
   // The right command specifier for another object is a parameter mismatch, anything else an
   // unknown command specifier.
-  const bool initiate_reply = (cs & 0xE0U) == kScsUploadInitiate || cs == kScsDownloadInitiate;
   fail(Error::ProtocolError, initiate_reply && !addressed ? sdo_abort::kParameterIncompatible : sdo_abort::kInvalidCommand,
        true);
   return true;

@@ -163,6 +163,35 @@ TEST_F(SdoClientTest, ResponseForAnotherObjectIsAbortedAsAParameterIncompatibili
   EXPECT_EQ(sdo.abort_code(), abort_code::kParameterIncompatible);
 }
 
+// A server that answers after the client's timeout abort: its late answer reaches the next
+// transfer. It names the timed-out object, so it is ignored (once); any other object's answer
+// is still a parameter incompatibility.
+TEST_F(SdoClientTest, TheLateAnswerToATimedOutRequestIsIgnoredByTheNextTransfer) {
+  ASSERT_TRUE(sdo.download_value(0x60C2, 0x01, 4, 1, now).ok());
+  sdo.update(now + 21ms);
+  ASSERT_EQ(sdo.result().error(), Error::Timeout);
+  // The retry is answered twice (late, then its own answer): both say the same, the first ends it.
+  ASSERT_TRUE(sdo.download_value(0x60C2, 0x01, 4, 1, now + 21ms).ok());
+  bus.push(frame_of(kResponse, {0x60, 0xC2, 0x60, 0x01, 0, 0, 0, 0}));
+  deliver();
+  EXPECT_EQ(sdo.state(), SdoClient::State::Done);
+  const std::size_t sent = bus.sent.size();
+  ASSERT_TRUE(sdo.upload(0x6061, 0x00, now + 22ms).ok());
+  bus.push(frame_of(kResponse, {0x60, 0xC2, 0x60, 0x01, 0, 0, 0, 0}));  // the retry's own answer
+  deliver();
+  EXPECT_EQ(sdo.state(), SdoClient::State::Busy) << "ignored";
+  EXPECT_EQ(bus.sent.size(), sent + 1) << "no abort sent";
+  bus.push(frame_of(kResponse, {0x4F, 0x61, 0x60, 0x00, 7, 0, 0, 0}));
+  deliver();
+  ASSERT_EQ(sdo.state(), SdoClient::State::Done);
+  EXPECT_EQ(sdo.value(), 7U);
+  // Only once: a second stray answer for 0x60C2:1 is a mismatch again.
+  ASSERT_TRUE(sdo.upload(0x6061, 0x00, now + 23ms).ok());
+  bus.push(frame_of(kResponse, {0x60, 0xC2, 0x60, 0x01, 0, 0, 0, 0}));
+  deliver();
+  EXPECT_EQ(sdo.abort_code(), abort_code::kParameterIncompatible);
+}
+
 TEST_F(SdoClientTest, AnUnexpectedCommandSpecifierIsAnInvalidCommand) {
   ASSERT_TRUE(sdo.upload(0x1000, 0x00, now).ok());
   bus.push(frame_of(kResponse, {0x60, 0x00, 0x10, 0x00, 0, 0, 0, 0}));  // a download reply

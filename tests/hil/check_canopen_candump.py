@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Independent check of a `candump -L` log of an spb CANopen start-up and run.
 
-Checks, per node: NMT reset communication, boot-up, SDO requests each answered before the
-next and never aborted, the CiA 301 PDO mapping order (disable, count 0, entries, count,
+Checks, per node: NMT reset communication, boot-up, SDO requests each answered (or aborted
+by the master, as after a timeout) before the next and never aborted by the drive, the CiA 301
+PDO mapping order of the answered writes (disable, count 0, entries, count,
 enable) with the expected entries, the objects that survive NMT reset communication written
 (0x200E; 0x60C2 = the SYNC period in ms; 0x604C = 1/6000 in vl), NMT start after the last
 SDO; then the SYNC period, and the PDO lengths and contents: controlwords, statuswords, mode
@@ -72,20 +73,37 @@ def check_node(frames, node, failures, sync_period_ms):
     start = next((i for i in range(boot, len(frames)) if frames[i][1] == 0 and frames[i][2] == bytes([0x01, node])), None)
     if start is None:
         return fail("no NMT start")
+    # SDO: one transfer at a time. The client's abort ends a transfer (CiA 301: a timed-out
+    # request is aborted, then retried); a server that was slow may still answer it after
+    # that, so an answer with no transfer open, or an initiate answer naming another object
+    # than the open request's, is that late answer: ignored and counted, not matched. A write
+    # counts once its own answer (download initiate response, same object) came.
     writes = []
     pending = None
+    aborted = late = 0
     for _, cob, d in frames[boot:start]:
         if cob == 0x600 + node:
+            if d[0] == 0x80:
+                aborted += 1
+                pending = None
+                continue
             if pending is not None:
                 fail(f"SDO request {d.hex()} sent before the answer to {pending.hex()}")
             pending = d
-            if d[0] & 0xE0 == 0x20 and d[0] & 0x02:
-                size = 4 - ((d[0] >> 2) & 3) if d[0] & 1 else 4
-                writes.append((le(d[1:3]), d[3], le(d[4:4 + size])))
         elif cob == 0x580 + node:
+            initiate = pending is not None and pending[0] & 0xE0 in (0x20, 0x40)
+            names_other = d[0] & 0xE0 in (0x40, 0x60, 0x80) and initiate and d[1:4] != pending[1:4]
+            if pending is None or names_other:
+                late += 1
+                continue
             if d[0] == 0x80:
                 fail(f"SDO abort {le(d[4:8]):08x} for {le(d[1:3]):04x}:{d[3]}")
+            elif d[0] == 0x60 and pending[0] & 0xE0 == 0x20 and pending[0] & 0x02:
+                size = 4 - ((pending[0] >> 2) & 3) if pending[0] & 1 else 4
+                writes.append((le(pending[1:3]), pending[3], le(pending[4:4 + size])))
             pending = None
+    if aborted or late:
+        print(f"node {node}: {aborted} SDO transfers aborted by the master, {late} late answers ignored")
     if pending is not None:
         fail("NMT start before the last SDO answer")
     mode = next((v for (i, s, v) in writes if (i, s) == (0x6060, 0)), None)

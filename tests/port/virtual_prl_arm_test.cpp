@@ -21,6 +21,7 @@
 #include "spb/port/sim/in_process_can_bus.hpp"
 #include "spb/port/sim/virtual_prl_arm.hpp"
 #include "support/alloc_counter.hpp"
+#include "support/run_command.hpp"
 
 namespace {
 
@@ -927,14 +928,16 @@ TEST(VirtualPrlArm, ACspCommandBeyondTheDrivesReachFaultsTheDriveNotTheArm) {
 }
 
 // A whole session (start-up, motion, disable, hand-back) recorded from a third endpoint in
-// `candump -L` form; `rewrite` may alter the frames before they are written.
+// `candump -L` form; `rewrite` may alter the frames before they are written, `setup` the rig.
 std::string record_session(co::OperationMode mode, const std::string& name,
-                           const std::function<void(spb::hal::CanFrame&)>& rewrite) {
+                           const std::function<void(spb::hal::CanFrame&)>& rewrite,
+                           const std::function<void(Rig&)>& setup = [](Rig&) {}) {
   Rig rig(lwa4_config(mode));
   if (mode == co::OperationMode::CyclicSyncPosition) {
     rig.arm = std::make_unique<VirtualPrlArm>(rig.net->endpoint(1), csp_drive());
     rig.arm->power_on(rig.now);
   }
+  setup(rig);
   spb::hal::CanBus& recorder = rig.net->endpoint(2);
   const std::string path = testing::TempDir() + name;
   std::FILE* out = std::fopen(path.c_str(), "w");
@@ -986,6 +989,28 @@ TEST(VirtualPrlArm, TheIndependentCheckerRefusesAnEnabledDriveWithoutItsModesBit
   };
   EXPECT_NE(independent_check(record_session(co::OperationMode::InterpolatedPosition, "/ip-bare.log", bare)), 0);
   EXPECT_NE(independent_check(record_session(co::OperationMode::Velocity, "/vl-bare.log", bare)), 0);
+}
+
+// A drive that answers one SDO after the master's timeout, as a stalled server does: the
+// master aborts (0x05040000) and retries, the late answer reaches a later transfer and is
+// ignored, and the start-up completes (record_session checks it). The log passes the checker,
+// for which the client's abort ends a transfer (CiA 301) and only answered writes count.
+TEST(VirtualPrlArm, AnSdoAnsweredAfterTheMastersTimeoutIsRetriedAndTheSessionCompletes) {
+  const auto keep = [](spb::hal::CanFrame&) {};
+  const std::string log = record_session(co::OperationMode::InterpolatedPosition, "/ip-late.log", keep, [](Rig& rig) {
+    // In the middle of RPDO1's mapping, whose writes follow each other at once: the late
+    // answer comes while the master waits for another sub-index. The SDO timeout is 50 ms.
+    rig.arm->node(2).delay_sdo_answer(0x1600, 80ms);
+  });
+  EXPECT_EQ(independent_check(log), 0) << spb::test::read_file(log + ".out");
+  int aborts = 0;
+  int writes = 0;
+  for (const std::string& line : spb::test::lines(spb::test::read_file(log))) {
+    aborts += line.find(" 605#80") != std::string::npos ? 1 : 0;
+    writes += line.find(" 605#2F00160000000000") != std::string::npos ? 1 : 0;
+  }
+  EXPECT_EQ(aborts, 1) << "the master's one abort on node 5: 0x1600:0 timed out";
+  EXPECT_EQ(writes, 2) << "0x1600:0 = 0 (mapping disabled) and its retry";
 }
 
 TEST(VirtualPrlArm, SdoClientReadsTheDeviceNameSegmented) {

@@ -133,6 +133,7 @@ void VirtualPrlNode::power_on(Nanoseconds now) noexcept {
   error_register_ = 0;
   error_code_ = 0;
   nmt_start_since_fault_ = true;
+  held_sdo_pending_ = false;  // a reset server does not answer what it received before
   // Manufacturer and profile area: set at power-on (and reset node), kept by NMT reset
   // communication (CiA 301 restores only 0x1000-0x1FFF). DCF defaults, or what ipa's LWA4D
   // configuration left.
@@ -379,6 +380,10 @@ void VirtualPrlNode::tick(Nanoseconds now) noexcept {
   if (!powered_) return;  // a silent node's firmware still runs: it only stops talking
   now_ = now;
   if (mode_ != mode_requested_ && now >= mode_change_at_) mode_ = mode_requested_;
+  if (held_sdo_pending_ && now >= held_sdo_at_) {
+    held_sdo_pending_ = false;
+    send(held_sdo_);
+  }
   if (heartbeat_ms_ > 0 && now >= next_heartbeat_) {
     send(co::heartbeat_frame(id_, nmt_));
     next_heartbeat_ = now + std::chrono::milliseconds{heartbeat_ms_};
@@ -609,7 +614,18 @@ std::uint32_t VirtualPrlNode::write_object(std::uint16_t index, std::uint8_t sub
   }
 }
 
-void VirtualPrlNode::sdo_response(const CanFrame& f) noexcept { send(f); }
+void VirtualPrlNode::sdo_response(const CanFrame& f) noexcept {
+  const std::uint8_t cs = f.data[0];
+  const bool names_object = (cs & 0xE0U) == 0x40U || cs == 0x60U || cs == 0x80U;  // not a segment
+  if (delay_sdo_index_ != 0 && names_object && co::get_u16(&f.data[1]) == delay_sdo_index_) {
+    delay_sdo_index_ = 0;
+    held_sdo_ = f;
+    held_sdo_at_ = now_ + delay_sdo_;
+    held_sdo_pending_ = true;
+    return;
+  }
+  send(f);
+}
 
 void VirtualPrlNode::on_sdo(const CanFrame& f) noexcept {
   if (sdo_mute_ || f.len != 8) return;

@@ -45,7 +45,11 @@ class SdoClient {
 
   /// Offers a received frame; returns true when it was this node's SDO response (consumed).
   /// A malformed or unexpected response fails the transfer with ProtocolError and sends an
-  /// abort. Real-time safe.
+  /// abort, except the late answer to a request that timed out: CiA 301 SDO frames carry no
+  /// transaction number, and a server that was slow still answers after the client's abort.
+  /// So after a timeout, the next initiate response or abort that names the timed-out object
+  /// while another object's transfer runs is consumed and ignored (once); a retry of the same
+  /// object takes either answer, which say the same. Real-time safe.
   bool handle(const CanFrame& frame, Nanoseconds now) noexcept;
   /// Fails the transfer with Timeout (and sends abort 0x05040000) when the server has not
   /// answered within the timeout. Real-time safe.
@@ -91,6 +95,10 @@ class SdoClient {
   std::uint32_t abort_code_ = 0;
   std::uint16_t index_ = 0;
   std::uint8_t sub_ = 0;
+  // The object of the last request that timed out, whose answer may still come (see handle()).
+  bool late_expected_ = false;
+  std::uint16_t late_index_ = 0;
+  std::uint8_t late_sub_ = 0;
   bool toggle_ = false;
   bool size_known_ = false;
   std::size_t expected_ = 0;

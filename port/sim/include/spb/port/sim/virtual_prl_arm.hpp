@@ -80,6 +80,12 @@ class VirtualPrlNode {
   void abort_sdo_index(std::uint16_t index) noexcept { abort_sdo_index_ = index; }
   /// Fault injection: ignore SDO requests (the master times out).
   void set_sdo_mute(bool mute) noexcept { sdo_mute_ = mute; }
+  /// Fault injection: the next answer naming `index` (an initiate response or an abort) goes
+  /// out `delay` late, as from a stalled server after the master's timeout; 0 = off.
+  void delay_sdo_answer(std::uint16_t index, hal::Nanoseconds delay) noexcept {
+    delay_sdo_index_ = index;
+    delay_sdo_ = delay;
+  }
 
   [[nodiscard]] std::uint8_t id() const noexcept { return id_; }
   [[nodiscard]] hal::canopen::NmtState nmt_state() const noexcept { return nmt_; }
@@ -205,6 +211,11 @@ class VirtualPrlNode {
   std::uint8_t tpdo3_length_override_ = 0;
   std::uint16_t abort_sdo_index_ = 0;
   bool sdo_mute_ = false;
+  std::uint16_t delay_sdo_index_ = 0;
+  hal::Nanoseconds delay_sdo_{0};
+  bool held_sdo_pending_ = false;
+  hal::Nanoseconds held_sdo_at_{0};
+  hal::CanFrame held_sdo_{};
 };
 
 /// Up to kMaxNodes VirtualPrlNodes sharing one bus endpoint.
