@@ -77,15 +77,18 @@ def check_node(frames, node, failures, sync_period_ms):
     # request is aborted, then retried); a server that was slow may still answer it after
     # that, so an answer with no transfer open, or an initiate answer naming another object
     # than the open request's, is that late answer: ignored and counted, not matched. A write
-    # counts once its own answer (download initiate response, same object) came.
+    # counts once its own answer (download initiate response, same object) came, and a retry
+    # that repeats the write answered just before the abort (answer and abort crossed) once.
     writes = []
     pending = None
     aborted = late = 0
+    retry = False
     for _, cob, d in frames[boot:start]:
         if cob == 0x600 + node:
             if d[0] == 0x80:
                 aborted += 1
                 pending = None
+                retry = True
                 continue
             if pending is not None:
                 fail(f"SDO request {d.hex()} sent before the answer to {pending.hex()}")
@@ -100,8 +103,11 @@ def check_node(frames, node, failures, sync_period_ms):
                 fail(f"SDO abort {le(d[4:8]):08x} for {le(d[1:3]):04x}:{d[3]}")
             elif d[0] == 0x60 and pending[0] & 0xE0 == 0x20 and pending[0] & 0x02:
                 size = 4 - ((pending[0] >> 2) & 3) if pending[0] & 1 else 4
-                writes.append((le(pending[1:3]), pending[3], le(pending[4:4 + size])))
+                write = (le(pending[1:3]), pending[3], le(pending[4:4 + size]))
+                if not (retry and writes and writes[-1] == write):
+                    writes.append(write)
             pending = None
+            retry = False
     if aborted or late:
         print(f"node {node}: {aborted} SDO transfers aborted by the master, {late} late answers ignored")
     if pending is not None:

@@ -330,10 +330,11 @@ TEST_F(RunCanopenHil, ScrewTaskAndTheHandBackOverEmulatedSja1000Controllers) {
   }
   // Not reliable in the TCG VM (issue 20 stays open for it): the task completes and every
   // drive is handed back over the emulated controllers (at 4, 6 and 8 ms exchanges), but the
-  // emulation's interrupt work stalls the whole VM, and in three of five runs the bus log
-  // failed the checker on a stall: a SYNC gap of 239 ms, or SDO answers later than the
-  // master's 300 ms timeout (it aborts and retries; the checker counts the late answer against
-  // the retry). SPB_HIL_SJA1000_RUN=1 runs it.
+  // emulation's interrupt work stalls the whole VM for up to 415 ms: SYNC gaps over the
+  // checker's 100 ms, SDO answers after the master's 300 ms timeout (the master and the
+  // checker now handle those), and candump logs that miss frames (a third of the SYNCs, or the
+  // hand-back's NMT frames that every node answered with its boot-up). In 6 runs on
+  // 2026-12-20 none passed the checker. SPB_HIL_SJA1000_RUN=1 runs it.
   const char* enabled = std::getenv("SPB_HIL_SJA1000_RUN");
   if (enabled == nullptr || std::string(enabled) != "1") {
     GTEST_SKIP() << "the screw task over the emulated SJA1000 controllers is not reliable in the VM yet "
