@@ -81,7 +81,7 @@ class VirtualPrlNode {
   /// Fault injection: ignore SDO requests (the master times out).
   void set_sdo_mute(bool mute) noexcept { sdo_mute_ = mute; }
   /// Fault injection: the next answer naming `index` (an initiate response or an abort) goes
-  /// out `delay` late, as from a stalled server after the master's timeout; 0 = off.
+  /// out `delay` late, as from a stalled server after the master's timeout; `index` 0 = off.
   void delay_sdo_answer(std::uint16_t index, hal::Nanoseconds delay) noexcept {
     delay_sdo_index_ = index;
     delay_sdo_ = delay;
