@@ -82,11 +82,13 @@ def check_node(frames, node, failures, sync_period_ms):
     writes = []
     pending = None
     aborted = late = 0
+    aborted_objects = set()  # what the master aborted: only those may still be answered late
     retry = False
     for _, cob, d in frames[boot:start]:
         if cob == 0x600 + node:
             if d[0] == 0x80:
                 aborted += 1
+                aborted_objects.add(d[1:4])
                 pending = None
                 retry = True
                 continue
@@ -96,7 +98,8 @@ def check_node(frames, node, failures, sync_period_ms):
         elif cob == 0x580 + node:
             initiate = pending is not None and pending[0] & 0xE0 in (0x20, 0x40)
             names_other = d[0] & 0xE0 in (0x40, 0x60, 0x80) and initiate and d[1:4] != pending[1:4]
-            if pending is None or names_other:
+            # A drive's abort is its own refusal unless it names what the master had aborted.
+            if (pending is None or names_other) and (d[0] != 0x80 or d[1:4] in aborted_objects):
                 late += 1
                 continue
             if d[0] == 0x80:
