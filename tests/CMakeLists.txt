@@ -30,29 +30,43 @@ function(spb_add_test)
     set(T_TIMEOUT 300)
   endif()
   set_tests_properties(${T_NAME} PROPERTIES LABELS "${T_LABELS}" TIMEOUT ${T_TIMEOUT})
+  # spb_tests_<label> builds every test of one label as one goal (see spb_release_set).
+  foreach(label ${T_LABELS})
+    if(NOT TARGET spb_tests_${label})
+      add_custom_target(spb_tests_${label})
+    endif()
+    add_dependencies(spb_tests_${label} ${T_NAME})
+  endforeach()
 endfunction()
 
 # A Release sub-build (the test spb_release_build, fixture spb_release) of what a sanitizer
 # build cannot run at speed: the timed HIL tests (tests/hil) with the `spb` they start, and the
 # benchmark, whose --check runs here as bench_check (a dev build leaves the bench out: its
 # peers are the slowest sources to compile with sanitizers, and their timing means nothing).
+# In the Release tree the sub-build's targets are one aggregate, spb_release_set: with the
+# Makefile generator, `cmake --build --target a b c` makes the goals one after the other (the
+# top-level Makefile is .NOTPARALLEL), so with one-source test targets only one core worked.
 if(NOT CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT CMAKE_CROSSCOMPILING)
   set(SPB_RELEASE_DIR ${PROJECT_BINARY_DIR}/release)
-  set(release_targets spb hil_canopen_master_test hil_run_canopen_test hil_canopen_cli_test hil_canopen_peer_test)
   find_package(benchmark QUIET)
   set(release_bench OFF)
   if(benchmark_FOUND AND NOT SPB_BUILD_BENCH)
     set(release_bench ON)
-    list(APPEND release_targets spb_bench)
   endif()
-  list(JOIN release_targets " " release_targets)
   add_test(NAME spb_release_build
     COMMAND sh -c "${CMAKE_COMMAND} -S ${PROJECT_SOURCE_DIR} -B ${SPB_RELEASE_DIR} -DCMAKE_BUILD_TYPE=Release \
-      -DSPB_BUILD_BENCH=${release_bench} >/dev/null && ${CMAKE_COMMAND} --build ${SPB_RELEASE_DIR} -j2 --target ${release_targets}")
+      -DSPB_BUILD_BENCH=${release_bench} >/dev/null && ${CMAKE_COMMAND} --build ${SPB_RELEASE_DIR} -j2 --target spb_release_set")
   set_tests_properties(spb_release_build PROPERTIES LABELS "hil;bench" FIXTURES_SETUP spb_release TIMEOUT 1800)
   if(release_bench)
     add_test(NAME bench_check COMMAND ${SPB_RELEASE_DIR}/bench/spb_bench --check)
     set_tests_properties(bench_check PROPERTIES LABELS bench TIMEOUT 120 FIXTURES_REQUIRED spb_release)
+  endif()
+elseif(NOT CMAKE_CROSSCOMPILING AND SPB_BUILD_APPS)
+  add_custom_target(spb_release_set)
+  add_dependencies(spb_release_set spb hil_canopen_master_test hil_run_canopen_test hil_canopen_cli_test
+    hil_canopen_peer_test)
+  if(SPB_BUILD_BENCH)
+    add_dependencies(spb_release_set spb_bench)
   endif()
 endif()
 
