@@ -17,6 +17,17 @@ target_compile_definitions(spb_test_support PRIVATE SPB_BINARY_DIR="${PROJECT_BI
 target_include_directories(spb_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support
   ${CMAKE_CURRENT_SOURCE_DIR})
 
+# One precompiled header of Eigen, GoogleTest and the standard headers the tests use, built
+# once and reused by every spb_add_test target (same flags and definitions): each test source
+# otherwise parses them again, about 2.3 s CPU of a 25 s sanitizer build of a test source.
+add_library(spb_test_pch OBJECT support/test_pch.cpp)
+target_link_libraries(spb_test_pch PRIVATE Eigen3::Eigen GTest::gtest)
+target_compile_definitions(spb_test_pch PRIVATE EIGEN_RUNTIME_NO_MALLOC
+  SPB_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SPB_BINARY_DIR="${PROJECT_BINARY_DIR}")
+spb_warnings(spb_test_pch)
+target_precompile_headers(spb_test_pch PRIVATE <Eigen/Dense> <gtest/gtest.h> <algorithm> <array> <cmath>
+  <cstdint> <limits> <random> <string> <vector>)
+
 # spb_add_test(NAME name SOURCES ... [LIBS ...] [LABELS ...] [TIMEOUT s] [ARGS ...])
 function(spb_add_test)
   cmake_parse_arguments(T "" "NAME;TIMEOUT" "SOURCES;LIBS;LABELS;ARGS" ${ARGN})
@@ -24,6 +35,7 @@ function(spb_add_test)
   target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} spb_test_support GTest::gtest GTest::gtest_main)
   target_compile_definitions(${T_NAME} PRIVATE EIGEN_RUNTIME_NO_MALLOC
     SPB_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SPB_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  target_precompile_headers(${T_NAME} REUSE_FROM spb_test_pch)
   spb_warnings(${T_NAME})
   add_test(NAME ${T_NAME} COMMAND ${T_NAME} ${T_ARGS})
   if(NOT T_TIMEOUT)

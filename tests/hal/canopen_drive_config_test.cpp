@@ -38,7 +38,10 @@ Parsed parse(const std::string& text) {
 
 // The mode section every good file needs, then `rest`.
 std::string with_mode(const std::string& rest, int mode = 7) {
-  return "[6060]\nParameterValue=" + std::to_string(mode) + "\n" + rest;
+  // Appended, not "literal" + std::string&&: GCC 12 at -O3 warns falsely (-Warray-bounds) on that.
+  std::string text = "[6060]\nParameterValue=";
+  text.append(std::to_string(mode)).append("\n").append(rest);
+  return text;
 }
 
 TEST(DriveConfig, TheShippedPrlPlusFileGivesTheBuiltInStartUp) {
