@@ -10,10 +10,24 @@ else()
   find_package(GTest REQUIRED)
 endif()
 
+# The Python that runs the candump checker (tests/hil/check_canopen_candump.py): the
+# interpreter itself (its sys.executable), not a launcher on the PATH in front of it. A pyenv
+# shim is a bash script that costs about 7 s a start in the emulated test VM, the interpreter
+# 0.3 s, and the hil tests run the checker about a dozen times.
+find_program(SPB_PYTHON_ON_PATH python3)
+set(SPB_PYTHON python3)
+if(SPB_PYTHON_ON_PATH)
+  execute_process(COMMAND ${SPB_PYTHON_ON_PATH} -c "import sys; print(sys.executable)"
+    OUTPUT_VARIABLE python OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE rc ERROR_QUIET)
+  if(rc EQUAL 0 AND EXISTS "${python}")
+    set(SPB_PYTHON ${python})
+  endif()
+endif()
+
 add_library(spb_test_support STATIC support/alloc_counter.cpp support/run_command.cpp support/run_report.cpp)
 list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " spb_test_emulator)
 target_compile_definitions(spb_test_support PRIVATE SPB_BINARY_DIR="${PROJECT_BINARY_DIR}"
-  SPB_TEST_EMULATOR="${spb_test_emulator}")
+  SPB_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SPB_TEST_EMULATOR="${spb_test_emulator}" SPB_PYTHON="${SPB_PYTHON}")
 target_include_directories(spb_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support
   ${CMAKE_CURRENT_SOURCE_DIR})
 

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "hil_support.hpp"
+#include "run_command.hpp"
 #include "spb/hal/canopen/canopen_drives.hpp"
 #include "spb/port/linux/socket_can_bus.hpp"
 
@@ -177,8 +178,7 @@ TEST_F(CanopenHil, StartsTracksAndTheCandumpLogPassesTheIndependentCheck) {
     m.run(50ms);
   }
   ASSERT_TRUE(dump.stop()) << "no candump log";
-  const std::string check = "python3 " + std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py " + log +
-                            " --nodes 3-9 --sync-period-ms 4";
+  const std::string check = spb::test::candump_check_command(log, "--nodes 3-9 --sync-period-ms 4");
   EXPECT_EQ(std::system(check.c_str()), 0) << check;
 }
 

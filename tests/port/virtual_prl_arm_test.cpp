@@ -970,8 +970,8 @@ std::string record_session(co::OperationMode mode, const std::string& name,
 }
 
 int independent_check(const std::string& log) {
-  const std::string command = "python3 " + std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py " + log +
-                              " --nodes 3-9 --sync-period-ms 4 --released > " + log + ".out 2>&1";
+  const std::string command =
+      spb::test::candump_check_command(log, "--nodes 3-9 --sync-period-ms 4 --released > " + log + ".out 2>&1");
   return std::system(command.c_str());
 }
 

@@ -73,6 +73,13 @@ std::string spb_program() {
   return emulator.empty() ? program : emulator + " " + program;
 }
 
+std::string candump_check_command(const std::string& log, const std::string& options) {
+  std::string command = shell_quoted(SPB_PYTHON);
+  command.append(" ").append(shell_quoted(std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py"));
+  command.append(" ").append(shell_quoted(log)).append(" ").append(options);
+  return command;
+}
+
 std::string shell_quoted(const std::string& s) {
   // Appended piece by piece: g++ 12 for aarch64 reads "'" + std::string as an overlapping
   // memcpy (-Wrestrict).

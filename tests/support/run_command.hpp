@@ -23,6 +23,11 @@ std::string shell_quoted(const std::string& s);
 /// cross-compiled).
 std::string spb_program();
 
+/// Shell command that runs the independent CiA 301/402 checker of a candump log
+/// (tests/hil/check_canopen_candump.py) with `options`, by the Python interpreter found at
+/// configure time (not a launcher on the PATH: see tests/CMakeLists.txt).
+std::string candump_check_command(const std::string& log, const std::string& options);
+
 /// True when a gnuplot program is on the PATH (the tests of pictures need it).
 bool gnuplot_available();
 
