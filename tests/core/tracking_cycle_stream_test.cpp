@@ -14,6 +14,7 @@
 #include <random>
 #include <vector>
 
+#include "case_count.hpp"
 #include "spb/lwa4d.hpp"
 #include "spb/tracking_cycle.hpp"
 #include "spb/waypoint_stream.hpp"
@@ -109,7 +110,7 @@ double largest_difference(const A& a, const B& b) {
 
 TEST(TrackingCycleStream, FedAheadThroughSixteenKnotsGivesTheOfflineCommands) {
   std::mt19937 rng(29);
-  for (int trial = 0; trial < 3; ++trial) {
+  for (int trial = 0; trial < spb::test::case_count(3); ++trial) {
     SCOPED_TRACE(trial);
     Vector7 start;
     const auto w = reachable_path(rng, 24, start);

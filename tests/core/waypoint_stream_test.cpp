@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "case_count.hpp"
 #include "spb/quaternion.hpp"
 #include "spb/trajectory.hpp"
 #include "spb/waypoint_stream.hpp"
@@ -476,7 +477,8 @@ TEST(WaypointStream, ReplacementsAtRandomInstantsKeepPoseAndTwistContinuous) {
     int replaced = 0;
     double next_replace = 1.0 + 2.0 * unit(rng);
     unsigned seed = 1000;
-    for (double t = dt; replaced < 300; t += dt) {
+    const int replacements = spb::test::case_count(300);
+    for (double t = dt; replaced < replacements; t += dt) {
       if (t >= next_replace) {
         const int n = 2 + int(unit(rng) * 7);
         std::vector<Waypoint<double>> plan = long_path(n, seed++);
