@@ -82,7 +82,8 @@ if(NOT CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT CMAKE_CROSSCOMPILING)
   add_test(NAME spb_release_build
     COMMAND sh -c "${CMAKE_COMMAND} -S ${PROJECT_SOURCE_DIR} -B ${SPB_RELEASE_DIR} -DCMAKE_BUILD_TYPE=Release \
       -DSPB_BUILD_BENCH=${release_bench} >/dev/null && ${CMAKE_COMMAND} --build ${SPB_RELEASE_DIR} -j2 --target spb_release_set")
-  set_tests_properties(spb_release_build PROPERTIES LABELS "hil;bench" FIXTURES_SETUP spb_release TIMEOUT 1800)
+  set_tests_properties(spb_release_build PROPERTIES LABELS "hil;bench" FIXTURES_SETUP spb_release TIMEOUT 1800
+    COST 2000)
   if(release_bench)
     add_test(NAME bench_check COMMAND ${SPB_RELEASE_DIR}/bench/spb_bench --check)
     set_tests_properties(bench_check PROPERTIES LABELS bench TIMEOUT 120 FIXTURES_REQUIRED spb_release)

@@ -1,8 +1,14 @@
 # Cross tests (label cross), run from the host build: the Cortex-M images are built with
 # toolchain/cortex-m4f.cmake and toolchain/cortex-m7.cmake in sub-builds of this folder and run
 # on QEMU (mps2-an386 = Cortex-M4F with float, mps2-an500 = Cortex-M7 with double), with the
-# semihosting exit status as the result. The aarch64 Linux suite is a separate build (preset
-# aarch64, scripts/cross-test). Skipped with a message when a tool is missing.
+# semihosting exit status as the result. Skipped with a message when a tool is missing.
+# The aarch64 Linux suite (its own build tree, built and run by scripts/cross-test aarch64) is
+# the test cross_aarch64_suite, so that its build shares the CPU with the other tests instead of
+# running after them. The COSTs start the long builds first (ctest runs the costliest first
+# while it has no timings), all before the hil tests, which run alone.
+add_test(NAME cross_aarch64_suite COMMAND ${PROJECT_SOURCE_DIR}/scripts/cross-test aarch64)
+set_tests_properties(cross_aarch64_suite PROPERTIES LABELS cross TIMEOUT 3600 COST 1000)
+
 find_program(SPB_ARM_GXX arm-none-eabi-g++)
 find_program(SPB_ARM_NM arm-none-eabi-nm)
 find_program(SPB_ARM_SIZE arm-none-eabi-size)
@@ -41,7 +47,7 @@ foreach(cpu m4f m7)
   add_test(NAME cross_${cpu}_build COMMAND ${CMAKE_COMMAND} -DMODE=build
     -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DTOOLCHAIN=${PROJECT_SOURCE_DIR}/toolchain/${toolchain}.cmake
     ${common} -P ${check})
-  set_tests_properties(cross_${cpu}_build PROPERTIES FIXTURES_SETUP cross_${cpu} TIMEOUT 3600)
+  set_tests_properties(cross_${cpu}_build PROPERTIES FIXTURES_SETUP cross_${cpu} TIMEOUT 3600 COST 500)
 
   add_test(NAME cross_${cpu}_smoke COMMAND ${CMAKE_COMMAND} -DMODE=run
     -DIMAGE=${images}/spb_smoke.elf ${common} -P ${check})
