@@ -74,8 +74,9 @@ std::string spb_program() {
 }
 
 std::string candump_check_command(const std::string& log, const std::string& options) {
+  // -S: no site import; the checker needs only the standard library (1 s less a start in the VM).
   std::string command = shell_quoted(SPB_PYTHON);
-  command.append(" ").append(shell_quoted(std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py"));
+  command.append(" -S ").append(shell_quoted(std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py"));
   command.append(" ").append(shell_quoted(log)).append(" ").append(options);
   return command;
 }
