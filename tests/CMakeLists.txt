@@ -34,10 +34,11 @@ target_include_directories(spb_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/s
 # One precompiled header of Eigen, GoogleTest and the standard headers the tests use, built
 # once and reused by every spb_add_test target (same flags and definitions): each test source
 # otherwise parses them again, about 2.3 s CPU of a 25 s sanitizer build of a test source.
+set(spb_test_definitions EIGEN_RUNTIME_NO_MALLOC SPB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  SPB_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_library(spb_test_pch OBJECT support/test_pch.cpp)
 target_link_libraries(spb_test_pch PRIVATE Eigen3::Eigen GTest::gtest)
-target_compile_definitions(spb_test_pch PRIVATE EIGEN_RUNTIME_NO_MALLOC
-  SPB_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SPB_BINARY_DIR="${PROJECT_BINARY_DIR}")
+target_compile_definitions(spb_test_pch PRIVATE ${spb_test_definitions})
 spb_warnings(spb_test_pch)
 target_precompile_headers(spb_test_pch PRIVATE <Eigen/Dense> <gtest/gtest.h> <algorithm> <array> <cmath>
   <cstdint> <limits> <random> <string> <vector>)
@@ -47,8 +48,7 @@ function(spb_add_test)
   cmake_parse_arguments(T "" "NAME;TIMEOUT" "SOURCES;LIBS;LABELS;ARGS" ${ARGN})
   add_executable(${T_NAME} ${T_SOURCES})
   target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} spb_test_support GTest::gtest GTest::gtest_main)
-  target_compile_definitions(${T_NAME} PRIVATE EIGEN_RUNTIME_NO_MALLOC
-    SPB_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SPB_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  target_compile_definitions(${T_NAME} PRIVATE ${spb_test_definitions})
   target_precompile_headers(${T_NAME} REUSE_FROM spb_test_pch)
   spb_warnings(${T_NAME})
   add_test(NAME ${T_NAME} COMMAND ${T_NAME} ${T_ARGS})
@@ -89,9 +89,9 @@ if(NOT CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT CMAKE_CROSSCOMPILING)
     set_tests_properties(bench_check PROPERTIES LABELS bench TIMEOUT 120 FIXTURES_REQUIRED spb_release)
   endif()
 elseif(NOT CMAKE_CROSSCOMPILING AND SPB_BUILD_APPS)
+  # tests/hil adds its timed tests.
   add_custom_target(spb_release_set)
-  add_dependencies(spb_release_set spb hil_canopen_master_test hil_run_canopen_test hil_canopen_cli_test
-    hil_canopen_peer_test)
+  add_dependencies(spb_release_set spb)
   if(SPB_BUILD_BENCH)
     add_dependencies(spb_release_set spb_bench)
   endif()
