@@ -3,7 +3,8 @@
 # the host kernel has vcan0 up). Label "hil". Exit status 77 (VM unavailable) is a skip.
 # The VM has vcan0, vcan1 and two emulated SJA1000 controllers (kvaser_pci) on one bus, can0
 # and can1, and 2 CPUs so a sender can outrun the emulated controller (transmit-full tests).
-# The tests run alone (RUN_SERIAL): the VM's emulated CPUs need the host's cores.
+# The tests run alone (RUN_SERIAL): the VM's emulated CPUs need the host's cores. The candump
+# checker runs on the host (run-in-vm --host-run): its Python takes 16 times as long in the VM.
 #
 # The timed tests (a 1 kHz CANopen master, `spb run` and `spb virtual-arm`) must keep their
 # rate on the emulated CPUs, which an ASan build cannot (about 1 ms per control cycle under
@@ -47,7 +48,7 @@ foreach(source ${tests})
     set(launcher ${PROJECT_SOURCE_DIR}/tests/hil/peer/with-peer ${build_dir}/tests/hil/peer-cache --)
   endif()
   add_test(NAME ${name}
-    COMMAND ${launcher} ${PROJECT_SOURCE_DIR}/scripts/vm/hil-run --vcans 2 --can-controllers 2 --smp 2 --timeout 900
+    COMMAND ${launcher} ${PROJECT_SOURCE_DIR}/scripts/vm/hil-run --vcans 2 --can-controllers 2 --smp 2 --timeout 900 --host-run
       -- ${binary})
   set_tests_properties(${name} PROPERTIES LABELS hil TIMEOUT 1000 SKIP_RETURN_CODE 77
     RESOURCE_LOCK spb_vm RUN_SERIAL TRUE)

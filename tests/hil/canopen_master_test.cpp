@@ -178,8 +178,7 @@ TEST_F(CanopenHil, StartsTracksAndTheCandumpLogPassesTheIndependentCheck) {
     m.run(50ms);
   }
   ASSERT_TRUE(dump.stop()) << "no candump log";
-  const std::string check = spb::test::candump_check_command(log, "--nodes 3-9 --sync-period-ms 4");
-  EXPECT_EQ(std::system(check.c_str()), 0) << check;
+  EXPECT_EQ(spb::test::run_candump_check(log, "--nodes 3-9 --sync-period-ms 4").exit_status, 0);
 }
 
 // Enables the group and commands command(): the start of every mid-run fault scenario.

@@ -140,8 +140,7 @@ class RunCanopenHil : public ::testing::Test {
   }
   // The bus log passes the independent checker, hand-back included.
   static void expect_bus_log_passes(const BusRun& r) {
-    const std::string check = spb::test::candump_check_command(r.dump_log, "--nodes 3-9 --sync-period-ms 4 --released");
-    EXPECT_EQ(std::system(check.c_str()), 0) << check;
+    EXPECT_EQ(spb::test::run_candump_check(r.dump_log, "--nodes 3-9 --sync-period-ms 4 --released").exit_status, 0);
   }
   // The run completed the 11.3 s task within the tracking bounds, and its bus log passes the
   // independent checker, hand-back included.
@@ -351,8 +350,7 @@ TEST_F(RunCanopenHil, ScrewTaskAndTheHandBackOverEmulatedSja1000Controllers) {
   ASSERT_EQ(ran.exit_status, 0) << ran.err;
   EXPECT_NE(ran.out.find("ended: completed"), std::string::npos) << ran.out;
   EXPECT_EQ(ran.err.find("warning"), std::string::npos) << ran.err;
-  const std::string check = spb::test::candump_check_command(dump_log, "--nodes 3-9 --sync-period-ms 4 --released");
-  EXPECT_EQ(std::system(check.c_str()), 0) << check;
+  EXPECT_EQ(spb::test::run_candump_check(dump_log, "--nodes 3-9 --sync-period-ms 4 --released").exit_status, 0);
 }
 
 TEST_F(RunCanopenHil, AnEmcyMidTaskEndsInTheSafeStopWithTheDrivesDisabled) {

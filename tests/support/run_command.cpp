@@ -3,10 +3,13 @@
 #include <sys/wait.h>
 
 #include <atomic>
+#include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <thread>
 #include <unistd.h>
 
 namespace spb::test {
@@ -79,6 +82,36 @@ std::string candump_check_command(const std::string& log, const std::string& opt
   command.append(" -S ").append(shell_quoted(std::string(SPB_SOURCE_DIR) + "/tests/hil/check_canopen_candump.py"));
   command.append(" ").append(shell_quoted(log)).append(" ").append(options);
   return command;
+}
+
+CommandResult run_on_host(const std::string& command) {
+  const char* requests = std::getenv("SPB_VM_HOST_RUN");
+  if (requests == nullptr || *requests == '\0') return run_command(command);
+  static std::atomic<int> counter{0};
+  const std::string id = std::string(requests) + "/" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
+  write_file(id + ".tmp", command);
+  std::filesystem::rename(id + ".tmp", id + ".cmd");  // the host takes only complete requests
+  CommandResult r;
+  // The host polls every 50 ms; a checker takes a few seconds. 600 s: the host is gone.
+  for (int waited_ms = 0; !std::filesystem::exists(id + ".rc"); waited_ms += 20) {
+    if (waited_ms > 600'000) {
+      r.err = "run_on_host: no answer from the host in 600 s to: " + command;
+      return r;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  r.exit_status = std::atoi(read_file(id + ".rc").c_str());
+  r.out = read_file(id + ".out");
+  std::filesystem::remove(id + ".rc");
+  std::filesystem::remove(id + ".out");
+  return r;
+}
+
+CommandResult run_candump_check(const std::string& log, const std::string& options) {
+  const std::string command = candump_check_command(log, options);
+  CommandResult r = run_on_host(command);
+  std::printf("%s: %s%s", command.c_str(), r.out.c_str(), r.err.c_str());
+  return r;
 }
 
 std::string shell_quoted(const std::string& s) {
