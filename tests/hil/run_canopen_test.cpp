@@ -38,13 +38,15 @@ using spb::test::spawn_process;
 using spb::test::stop_process;
 
 constexpr const char* kIface = "vcan0";
-// Real-time scheduling in the VM, and 10 exchanges (40 ms) of missing TPDOs tolerated: the
-// emulated CPUs stall for tens of milliseconds now and then (5, the default, is for hardware).
+// Real-time scheduling in the VM, and 25 exchanges (100 ms) of missing TPDOs tolerated: the
+// emulated CPUs stall for tens of milliseconds now and then (5, the default, is for hardware;
+// with 10 a clean CI run once faulted on a stall, 29 % of releases skipped). The stale limit
+// itself is asserted by CanopenHil.MissedPdosFaultAfterTheStaleLimitAndRecover.
 // The emulated CPUs (QEMU without KVM) stall for tens of milliseconds: the late-cycle window is
 // widened to 0.25 s here (the drives' own set-point watchdog still guards the bus).
 // The tracking bound that stops the run as out of reach is widened to match kMaxPositionError
 // and kMaxOrientationError below (the test asserts those).
-const std::string kRunOptions = " --rt --stale-exchanges 10 --late-cycles 250 --max-error 0.02,0.2";
+const std::string kRunOptions = " --rt --stale-exchanges 25 --late-cycles 250 --max-error 0.02,0.2";
 
 // Tracking bounds of the CANopen run in the VM. The measurement reaches the controller one to
 // two 4 ms exchanges late, and the emulated CPUs stall for up to tens of milliseconds: the
@@ -282,11 +284,14 @@ TEST_F(RunCanopenHil, StreamedWaypointsWithAPausedProducerComplete) {
 
   // The header and waypoints 1-20; once the arm has moved for half a second (500 rows in the
   // log; the bring-up of the drives before that takes seconds in the VM) a pause of 3 s, past
-  // the 2.4 s at which the path reaches waypoint 19; then waypoints 21-49.
+  // the 2.4 s at which the path reaches waypoint 19; then waypoints 21-49. The producer waits
+  // 60 s at most: a run that ends before 500 rows would otherwise leave it waiting for ever
+  // (the assertions below then say how the run ended).
   const BusRun r = bus_run("run_canopen_stream", {}, lines(start.out).at(0), [&](const std::string& telemetry) {
-    return "{ head -21 " + timed + "; until [ \"$(cat " + telemetry +
-           " 2>/dev/null | wc -l)\" -ge 500 ]; do sleep 0.1; done; sleep 3; tail -n +22 " + timed + "; } | " + spb() +
-           " run --stream - --drives canopen --iface " + kIface + kRunOptions + " --log " + telemetry;
+    return "{ head -21 " + timed + "; n=0; until [ \"$(cat " + telemetry +
+           " 2>/dev/null | wc -l)\" -ge 500 ] || [ $n -ge 600 ]; do sleep 0.1; n=$((n + 1)); done; sleep 3; tail -n +22 " +
+           timed + "; } | " + spb() + " run --stream - --drives canopen --iface " + kIface + kRunOptions + " --log " +
+           telemetry;
   });
   ASSERT_EQ(r.ran.exit_status, 0) << r.ran.err;
   EXPECT_NE(r.ran.out.find("ended: completed"), std::string::npos) << r.ran.out;
