@@ -970,9 +970,7 @@ std::string record_session(co::OperationMode mode, const std::string& name,
 }
 
 int independent_check(const std::string& log) {
-  const std::string command =
-      spb::test::candump_check_command(log, "--nodes 3-9 --sync-period-ms 4 --released > " + log + ".out 2>&1");
-  return std::system(command.c_str());
+  return spb::test::run_candump_check(log, "--nodes 3-9 --sync-period-ms 4 --released").exit_status;
 }
 
 TEST(VirtualPrlArm, TheBusLogOfASessionPassesTheIndependentCheckerInBothModes) {
@@ -1002,7 +1000,7 @@ TEST(VirtualPrlArm, AnSdoAnsweredAfterTheMastersTimeoutIsRetriedAndTheSessionCom
     // answer comes while the master waits for another sub-index. The SDO timeout is 50 ms.
     rig.arm->node(2).delay_sdo_answer(0x1600, 80ms);
   });
-  EXPECT_EQ(independent_check(log), 0) << spb::test::read_file(log + ".out");
+  EXPECT_EQ(independent_check(log), 0);  // the checker's report is printed above
   int aborts = 0;
   int writes = 0;
   for (const std::string& line : spb::test::lines(spb::test::read_file(log))) {

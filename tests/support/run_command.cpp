@@ -76,6 +76,8 @@ std::string spb_program() {
   return emulator.empty() ? program : emulator + " " + program;
 }
 
+namespace {
+
 std::string candump_check_command(const std::string& log, const std::string& options) {
   // -S: no site import; the checker needs only the standard library (1 s less a start in the VM).
   std::string command = shell_quoted(SPB_PYTHON);
@@ -83,6 +85,8 @@ std::string candump_check_command(const std::string& log, const std::string& opt
   command.append(" ").append(shell_quoted(log)).append(" ").append(options);
   return command;
 }
+
+}  // namespace
 
 CommandResult run_on_host(const std::string& command) {
   const char* requests = std::getenv("SPB_VM_HOST_RUN");

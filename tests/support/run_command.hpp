@@ -29,12 +29,10 @@ std::string spb_program();
 /// must be visible on the host (the VM's out folder is). Elsewhere it runs here.
 CommandResult run_on_host(const std::string& command);
 
-/// Shell command that runs the independent CiA 301/402 checker of a candump log
-/// (tests/hil/check_canopen_candump.py) with `options`, by the Python interpreter found at
-/// configure time (not a launcher on the PATH: see tests/CMakeLists.txt).
-std::string candump_check_command(const std::string& log, const std::string& options);
-
-/// Runs that checker (on the host when in the test VM: run_on_host) and prints its report.
+/// Runs the independent CiA 301/402 checker of a candump log (tests/hil/check_canopen_candump.py)
+/// with `options`, by the Python interpreter found at configure time (not a launcher on the
+/// PATH: see tests/CMakeLists.txt), on the host when in the test VM (run_on_host), and prints
+/// its report.
 CommandResult run_candump_check(const std::string& log, const std::string& options);
 
 /// True when a gnuplot program is on the PATH (the tests of pictures need it).
