@@ -62,7 +62,8 @@ using MoveCycle = JointMoveCycle<kLwa4dDofs, double>;
 constexpr const char* kRunHelp = R"(usage: spb run (WAYPOINTS.csv | --task NAME | --stream PATH) --drives sim [OPTIONS]
        spb run (WAYPOINTS.csv | --task NAME | --stream PATH) --drives canopen --iface IFACE [--mode ip|vl|csp]
                [--drive-config FILE]
-               [--first-node ID] [--exchange-ms N] [--stale-exchanges N] [OPTIONS]
+               [--first-node ID] [--exchange-ms N] [--stale-exchanges N] [--setpoint-timeout-ms N]
+               [OPTIONS]
        spb run --move-to A,B,C,D,E,F,G --drives sim|canopen [...]
        spb run (WAYPOINTS.csv | --task NAME | --stream FILE) --print-start
 OPTIONS: [--duration S] [--speed F] [--late-cycles N] [--rt] [--require-rt] [--cpu N]
@@ -90,9 +91,12 @@ one cycle per millisecond on CLOCK_MONOTONIC, against the joint drives named by 
             exchanges in a row (default 5) faults the group. Before the loop starts, every
             node is reset, configured by SDO (heartbeats, sync timeout, PDO mappings read
             back, mode) and enabled; the drives quick-stop on their own if the master's
-            heartbeat stops for 300 ms or the SYNC for about 100 ms. The arm must already
-            stand at the start configuration (the flange within 1 mm and 0.5 degrees of the
-            first waypoint; --print-start prints it), or give --move-to-start.
+            heartbeat stops for 300 ms or their set-points for --setpoint-timeout-ms N ms
+            (0x200E, a whole number of 2 to 255 exchange periods, rounded down; without
+            it, 100 ms and at least 2 periods, or the --drive-config file's 0x200E). The
+            arm must already stand at the start configuration (the flange within 1 mm and
+            0.5 degrees of the first waypoint; --print-start prints it), or give
+            --move-to-start.
 --move-to-start first moves the arm from wherever it stands to the start configuration in
 joint space (spb/joint_move_cycle.hpp: all joints start and stop together, time-optimal
 within 95 % of each joint's velocity, acceleration and jerk limits, every command within
@@ -257,6 +261,11 @@ int parse_options(int argc, char** argv, RunOptions& opt) {
         return usage_error("--stale-exchanges needs a whole number from 1 to 50, got", argv[i]);
       }
       opt.drives.stale_exchanges = static_cast<int>(number);
+    } else if (a == "--setpoint-timeout-ms" && has_value) {
+      if (!parse_number(argv[++i], number) || number < 2.0 || number > 25500.0 || number != std::floor(number)) {
+        return usage_error("--setpoint-timeout-ms needs a whole number of milliseconds from 2 to 25500, got", argv[i]);
+      }
+      opt.drives.setpoint_timeout_ms = static_cast<int>(number);
     } else if (a == "--exchange-ms" && has_value) {
       if (!parse_number(argv[++i], number) || number < 1.0 || number > 100.0 || number != std::floor(number)) {
         return usage_error("--exchange-ms needs a whole number of milliseconds from 1 to 100, got", argv[i]);
@@ -340,6 +349,14 @@ int parse_options(int argc, char** argv, RunOptions& opt) {
     std::fprintf(stderr, drives == "canopen" ? "spb run: --drives canopen needs --iface IFACE (e.g. can0, vcan0)\n"
                                              : "spb run: --iface applies to --drives canopen only\n");
     return 2;
+  }
+  if (drives == "canopen" && opt.drives.setpoint_timeout_ms != 0) {
+    const int periods = opt.drives.setpoint_timeout_ms / opt.drives.exchange_ms;
+    if (periods < 2 || periods > 255) {
+      std::fprintf(stderr, "spb run: --setpoint-timeout-ms %d with --exchange-ms %d would write 0x200E = %d exchange "
+                   "periods; it takes 2 to 255\n", opt.drives.setpoint_timeout_ms, opt.drives.exchange_ms, periods);
+      return 2;
+    }
   }
   if (!drive_config_path.empty()) {
     if (drives != "canopen") {

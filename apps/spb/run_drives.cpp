@@ -1,5 +1,6 @@
 #include "spb/run_drives.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstddef>
@@ -77,11 +78,11 @@ co::CanopenConfig<kLwa4dDofs> run_canopen_config(const RunDriveOptions& options)
   c.joint.node_heartbeat_timeout = 500ms;
   c.joint.master_heartbeat_timeout = 300ms;
   // 0x200E counts interpolation periods (= exchange periods, 0x60C2) without a new set-point
-  // before the drive quick-stops on its own (README): about 100 ms, past the VM's stalls of
-  // tens of ms (FZI raised its 20 to 100 for quick stops during start-up), well inside the
-  // master-heartbeat timeout below.
-  const int factor = 100 / options.exchange_ms;
-  c.joint.sync_timeout_factor = static_cast<std::uint8_t>(factor < 2 ? 2 : factor);
+  // before the drive quick-stops on its own (README): 100 ms by default, past a host's stalls
+  // of tens of ms (FZI raised its 20 to 100 for quick stops during start-up), inside the
+  // master-heartbeat timeout below. A --drive-config file's 0x200E replaces it, and an explicit
+  // --setpoint-timeout-ms (kept to 2..255 periods by the parser) replaces both.
+  c.joint.sync_timeout_factor = static_cast<std::uint8_t>(std::max(2, 100 / options.exchange_ms));
   // The drives' software limits 0x607D must leave the model's whole range to the controller.
   const JointLimits<kLwa4dDofs, double> model = lwa4d_limits<double>();
   for (int i = 0; i < kLwa4dDofs; ++i) {
@@ -92,6 +93,9 @@ co::CanopenConfig<kLwa4dDofs> run_canopen_config(const RunDriveOptions& options)
   // A configuration file replaces the built-in mode, 0x200E, 0x604C, 0x6065, PDO mappings
   // and extra objects (its 0x60C2 has been checked against the exchange period).
   if (options.has_drive_config) co::apply_drive_config(options.drive_config, c.joint);
+  if (options.setpoint_timeout_ms != 0) {
+    c.joint.sync_timeout_factor = static_cast<std::uint8_t>(options.setpoint_timeout_ms / options.exchange_ms);
+  }
   c.joint.stale_limit = static_cast<std::uint8_t>(options.stale_exchanges);
   c.joint.enable_timeout_cycles = static_cast<std::uint16_t>(2000 / options.exchange_ms);
   return c;

@@ -28,6 +28,9 @@ struct RunDriveOptions {
   int first_node = 3;      ///< canopen: node id of joint 1; joints are consecutive
   int exchange_ms = 4;     ///< canopen: SYNC/PDO exchange period (ms)
   int stale_exchanges = 5; ///< canopen: exchanges in a row without TPDOs before a joint faults
+  /// canopen: the drives quick-stop on their own after this long without a new set-point
+  /// (0x200E, written in exchange periods: 2 to 255 of them); 0 = 100 ms, at least 2 periods
+  int setpoint_timeout_ms = 0;
   /// canopen: interpolated position (0x60C1, INT32 milli-degrees: the joints' full speed) or
   /// velocity "vl" (0x6042, INT16 milli-degrees/s: at most 32.767 degrees/s), or cyclic
   /// synchronous position "csp" (0x607A, INT32 milli-degrees, for drives that have it)

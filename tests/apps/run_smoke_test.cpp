@@ -187,6 +187,9 @@ TEST(RunSmoke, UsageErrorsExitTwoWithOneLine) {
                            " run --task screw --drives canopen --iface vcan0 --mode cst",
                            " run --task screw --drives canopen --iface vcan0 --exchange-ms 0",
                            " run --task screw --drives canopen --iface vcan0 --stale-exchanges 0",
+                           " run --task screw --drives canopen --iface vcan0 --setpoint-timeout-ms 0.5",
+                           " run --task screw --drives canopen --iface vcan0 --setpoint-timeout-ms 7",
+                           " run --task screw --drives canopen --iface vcan0 --exchange-ms 2 --setpoint-timeout-ms 600",
                            " run --task screw --drives canopen --iface vcan0 --first-node 122",
                            " run --task screw --drives sim --speed 2", " run --task screw --drives sim --late-cycles 0"}) {
     const auto r = run_command(spb_program() + args);

@@ -178,7 +178,8 @@ TEST_F(CanopenHil, StartsTracksAndTheCandumpLogPassesTheIndependentCheck) {
     m.run(50ms);
   }
   ASSERT_TRUE(dump.stop()) << "no candump log";
-  EXPECT_EQ(spb::test::run_candump_check(log, "--nodes 3-9 --sync-period-ms 4").exit_status, 0);
+  // The drives' set-point timeout is 1 s here (hil_config); the SYNC is held to 100 ms.
+  EXPECT_EQ(spb::test::run_candump_check(log, "--nodes 3-9 --sync-period-ms 4 --max-sync-gap-ms 100").exit_status, 0);
 }
 
 // Enables the group and commands command(): the start of every mid-run fault scenario.

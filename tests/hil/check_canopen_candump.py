@@ -6,7 +6,8 @@ by the master, as after a timeout) before the next and never aborted by the driv
 PDO mapping order of the answered writes (disable, count 0, entries, count,
 enable) with the expected entries, the objects that survive NMT reset communication written
 (0x200E; 0x60C2 = the SYNC period in ms; 0x604C = 1/6000 in vl), NMT start after the last
-SDO; then the SYNC period, and the PDO lengths and contents: controlwords, statuswords, mode
+SDO; then the SYNC period (median within 10 %, no gap as long as the set-point timeout the
+drives were given: 0x200E periods of 0x60C2, or --max-sync-gap-ms), and the PDO lengths and contents: controlwords, statuswords, mode
 display, and the mode's own controlword once the drive is enabled (CiA 402: 0x1F in ip, bit
 4 "enable ip mode"; 0x7F in vl, bits 4-6 the ramp generator; 0x0F in csp, no mode bits, with
 RPDO1 = controlword + target position 0x607A, 6 bytes), a position target (ip or csp) that
@@ -127,14 +128,17 @@ def check_node(frames, node, failures, sync_period_ms):
             fail(f"PDO {mapping:04x} sequence {[(hex(i), s, hex(v)) for i, s, v in seq]} != CiA 301 order")
     if mode not in (2, 7, 8):
         fail(f"mode of operation {mode} written, expected 2 (vl), 7 (ip) or 8 (csp)")
-    if not any((i, s) == (0x200E, 0) for (i, s, v) in writes):
+    factor = next((v for (i, s, v) in writes if (i, s) == (0x200E, 0)), None)
+    if factor is None:
         fail("0x200E (sync timeout factor) never written: another tool's value would stay")
     period = round(sync_period_ms)
     if (0x60C2, 1, period) not in writes or (0x60C2, 2, 0xFD) not in writes:
         fail(f"0x60C2 not written as {period} x 10^-3 s, the SYNC period")
+    # The drive quick-stops after 0x200E interpolation periods (0x60C2) without a set-point.
+    timeout_ms = factor * period if factor else None
     if mode == 2 and ((0x604C, 1, 1) not in writes or (0x604C, 2, 6000) not in writes):
         fail("0x604C not written as the shipped 1/6000 in vl")
-    return start, mode
+    return start, mode, timeout_ms
 
 
 def check_release(frames, nodes, failures):
@@ -164,8 +168,9 @@ def main():
     ap.add_argument("log")
     ap.add_argument("--nodes", default="3-9")
     ap.add_argument("--sync-period-ms", type=float, default=4.0)
-    ap.add_argument("--max-sync-gap-ms", type=float, default=100.0,
-                    help="longest allowed SYNC gap (keep it under the drives' sync timeout)")
+    ap.add_argument("--max-sync-gap-ms", type=float, default=None,
+                    help="longest allowed SYNC gap (default: the shortest set-point timeout "
+                         "written to a drive, 0x200E x 0x60C2; 100 ms when none was)")
     ap.add_argument("--min-within-1ms", type=float, default=None,
                     help="fraction of SYNC periods that must be within 1 ms of nominal "
                          "(a jitter bound for real-time hosts; not checked by default)")
@@ -177,10 +182,16 @@ def main():
     frames = parse(args.log)
     failures = []
     modes = {}
+    timeouts = []
     for n in nodes:
         result = check_node(frames, n, failures, args.sync_period_ms)
         if result is not None:
             modes[n] = result[1]
+            if result[2] is not None:
+                timeouts.append(result[2])
+    max_gap = args.max_sync_gap_ms
+    if max_gap is None:
+        max_gap = min(timeouts) if timeouts else 100.0
     syncs = [t for t, c, d in frames if c == 0x080 and len(d) == 0]
     if len(syncs) < 100:
         failures.append(f"only {len(syncs)} SYNC frames")
@@ -198,8 +209,8 @@ def main():
         # Reported, not judged: how regular the SYNC is depends on the host (a late master
         # sends once and keeps its grid, so a late SYNC is followed by a short gap).
         print(f"SYNC: {late} gaps over 1.5 periods, {short} under 0.5 periods")
-        if max(gaps) > args.max_sync_gap_ms:
-            failures.append(f"SYNC gap of {max(gaps):.3f} ms (limit {args.max_sync_gap_ms} ms)")
+        if max(gaps) > max_gap:
+            failures.append(f"SYNC gap of {max(gaps):.3f} ms (limit {max_gap:g} ms)")
         if args.min_within_1ms is not None and within < args.min_within_1ms:
             failures.append(f"only {within * 100:.1f} % of SYNC periods within 1 ms")
     if args.released:

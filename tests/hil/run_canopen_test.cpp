@@ -43,10 +43,16 @@ constexpr const char* kIface = "vcan0";
 // with 10 a clean CI run once faulted on a stall, 29 % of releases skipped). The stale limit
 // itself is asserted by CanopenHil.MissedPdosFaultAfterTheStaleLimitAndRecover.
 // The emulated CPUs (QEMU without KVM) stall for tens of milliseconds: the late-cycle window is
-// widened to 0.25 s here (the drives' own set-point watchdog still guards the bus).
+// widened to 0.25 s here (the drives' own set-point watchdog still guards the bus). On a loaded
+// host a stall reaches 100 ms (two of four runs of the hil label beside a nice-19 build failed
+// on it: a virtual drive's 0x200E quick stop, a SYNC gap over the checker's limit), so the
+// drives get a 200 ms set-point timeout (--setpoint-timeout-ms; 100 ms by default), and the
+// checker holds the SYNC gaps to what they were given. The master-heartbeat consumer (300 ms)
+// still stops the drives when the master hangs.
 // The tracking bound that stops the run as out of reach is widened to match kMaxPositionError
 // and kMaxOrientationError below (the test asserts those).
-const std::string kRunOptions = " --rt --stale-exchanges 25 --late-cycles 250 --max-error 0.02,0.2";
+const std::string kRunOptions =
+    " --rt --stale-exchanges 25 --late-cycles 250 --setpoint-timeout-ms 200 --max-error 0.02,0.2";
 
 // Tracking bounds of the CANopen run in the VM. The measurement reaches the controller one to
 // two 4 ms exchanges late, and the emulated CPUs stall for up to tens of milliseconds: the
@@ -196,6 +202,13 @@ TEST_F(RunCanopenHil, ScrewTaskWithThePrlPlusConfigurationFromItsFile) {
   ASSERT_NO_FATAL_FAILURE(expect_completed_within_bounds(r));
   EXPECT_NE(r.ran.out.find("in interpolated position mode"), std::string::npos) << r.ran.out;
   EXPECT_NE(r.ran.out.find("start-up objects and PDO mappings from " + file), std::string::npos) << r.ran.out;
+  // The common options' --setpoint-timeout-ms 200 replaces the file's 0x200E (25 periods):
+  // 50 periods of 4 ms, written to every node.
+  const std::string dump = spb::test::read_file(r.dump_log);
+  for (int node = 3; node <= 9; ++node) {
+    const std::string write = " 60" + std::to_string(node) + "#2F0E200032";
+    EXPECT_NE(dump.find(write), std::string::npos) << "node " << node << ": no 0x200E = 50 (" << write << ")";
+  }
 }
 
 // The same task in cyclic synchronous position (CiA 402 mode 8) against the virtual arm

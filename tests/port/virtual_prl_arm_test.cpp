@@ -989,6 +989,40 @@ TEST(VirtualPrlArm, TheIndependentCheckerRefusesAnEnabledDriveWithoutItsModesBit
   EXPECT_NE(independent_check(record_session(co::OperationMode::Velocity, "/vl-bare.log", bare)), 0);
 }
 
+// The checker's SYNC gap limit is the set-point timeout the master gave the drives (0x200E
+// periods of 0x60C2): the recorded session with its SYNC held back once in the middle, to just
+// under that timeout and to just over it.
+TEST(VirtualPrlArm, TheIndependentCheckerRefusesASyncGapAsLongAsTheDrivesSetpointTimeout) {
+  const auto keep = [](spb::hal::CanFrame&) {};
+  const std::string log = record_session(co::OperationMode::InterpolatedPosition, "/ip-gap.log", keep);
+  const std::vector<std::string> rows = spb::test::lines(spb::test::read_file(log));
+  std::vector<std::size_t> syncs;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    if (rows[i].size() > 5 && rows[i].compare(rows[i].size() - 5, 5, " 080#") == 0) syncs.push_back(i);
+  }
+  ASSERT_GT(syncs.size(), 100U);
+  const co::CanopenConfig<kDofs> config = lwa4_config(co::OperationMode::InterpolatedPosition);
+  const double timeout_s = config.joint.sync_timeout_factor * std::chrono::duration<double>(kExchange).count();
+  // Every frame from the middle SYNC on is shifted later by `delay`: one SYNC gap of the
+  // exchange period plus `delay`.
+  const auto with_gap = [&](double delay, const std::string& name) {
+    const std::string path = testing::TempDir() + name;
+    std::FILE* out = std::fopen(path.c_str(), "w");
+    EXPECT_NE(out, nullptr);
+    if (out == nullptr) return path;
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      double t = std::strtod(rows[i].c_str() + 1, nullptr);
+      if (i >= syncs[syncs.size() / 2]) t += delay;
+      std::fprintf(out, "(%.6f)%s\n", t, rows[i].substr(rows[i].find(')') + 1).c_str());
+    }
+    std::fclose(out);
+    return path;
+  };
+  const double period_s = std::chrono::duration<double>(kExchange).count();
+  EXPECT_EQ(independent_check(with_gap(timeout_s - 2 * period_s, "/ip-gap-short.log")), 0);
+  EXPECT_NE(independent_check(with_gap(timeout_s, "/ip-gap-long.log")), 0);
+}
+
 // A drive that answers one SDO after the master's timeout, as a stalled server does: the
 // master aborts (0x05040000) and retries, the late answer reaches a later transfer and is
 // ignored, and the start-up completes (record_session checks it). The log passes the checker,
