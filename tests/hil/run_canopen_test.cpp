@@ -350,7 +350,9 @@ TEST_F(RunCanopenHil, ScrewTaskAndTheHandBackOverEmulatedSja1000Controllers) {
   // checker's 100 ms, SDO answers after the master's 300 ms timeout (the master and the
   // checker now handle those), and candump logs that miss frames (a third of the SYNCs, or the
   // hand-back's NMT frames that every node answered with its boot-up). In 6 runs on
-  // 2026-12-20 none passed the checker. SPB_HIL_SJA1000_RUN=1 runs it.
+  // 2026-12-20 none passed the checker; on 2026-12-22, on a host where the whole CI ran in 16
+  // minutes instead of 23, 6 of 6 passed (SYNC gaps at most 28 ms). How fast the host is
+  // decides it, so it stays out of the default run. SPB_HIL_SJA1000_RUN=1 runs it.
   const char* enabled = std::getenv("SPB_HIL_SJA1000_RUN");
   if (enabled == nullptr || std::string(enabled) != "1") {
     GTEST_SKIP() << "the screw task over the emulated SJA1000 controllers is not reliable in the VM yet "
