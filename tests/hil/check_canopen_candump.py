@@ -6,9 +6,10 @@ by the master, as after a timeout) before the next and never aborted by the driv
 PDO mapping order of the answered writes (disable, count 0, entries, count,
 enable) with the expected entries, the objects that survive NMT reset communication written
 (0x200E; 0x60C2 = the SYNC period in ms; 0x604C = 1/6000 in vl), NMT start after the last
-SDO; then the SYNC period (median within 10 %, no gap as long as the set-point timeout the
-drives were given: 0x200E periods of 0x60C2, or --max-sync-gap-ms), and the PDO lengths and contents: controlwords, statuswords, mode
-display, and the mode's own controlword once the drive is enabled (CiA 402: 0x1F in ip, bit
+SDO; then the SYNC period (median within 10 %, no gap longer than the set-point timeout the
+drives were given: 0x200E periods of 0x60C2, or --max-sync-gap-ms), and the PDO lengths and
+contents: controlwords, statuswords, mode display, and the mode's own controlword once the
+drive is enabled (CiA 402: 0x1F in ip, bit
 4 "enable ip mode"; 0x7F in vl, bits 4-6 the ramp generator; 0x0F in csp, no mode bits, with
 RPDO1 = controlword + target position 0x607A, 6 bytes), a position target (ip or csp) that
 holds the actual position until the drive reports bit 12 ("ip mode active" in ip, "drive
