@@ -27,6 +27,7 @@ using spb::port::linux_::SocketCanBus;
 using spb::port::linux_::SocketCanConfig;
 using spb::test::receive_within;
 using spb::test::same_frame;
+using spb::test::softnet_drops;
 
 /// A child process with its stdout on a pipe, killed and reaped on destruction.
 class Child {
@@ -237,24 +238,6 @@ TEST_F(CanUtils, CansendFramesArriveExactly) {
     EXPECT_TRUE(same_frame(c.frame, got))
         << c.spec << ": got id " << got.id << " flags " << int{got.flags} << " len " << int{got.len};
   }
-}
-
-// Frames the kernel dropped before any socket saw them: the per-CPU input backlog
-// (netdev_max_backlog) that vcan feeds overflows when a busy VM does not run its softirq in
-// time; /proc/net/softnet_stat column 2 counts them (in hex), SO_RXQ_OVFL does not.
-std::uint64_t softnet_drops() {
-  std::FILE* f = std::fopen("/proc/net/softnet_stat", "r");
-  if (f == nullptr) return 0;
-  std::uint64_t total = 0;
-  unsigned processed = 0;
-  unsigned dropped = 0;
-  char rest[512];
-  while (std::fscanf(f, "%x %x", &processed, &dropped) == 2) {
-    total += dropped;
-    if (std::fgets(rest, sizeof rest, f) == nullptr) break;
-  }
-  std::fclose(f);
-  return total;
 }
 
 TEST_F(CanUtils, RandomCangenTrafficNeverCrashesOrStallsTheReceiver) {

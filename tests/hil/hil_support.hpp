@@ -15,6 +15,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <string>
@@ -92,6 +93,25 @@ inline bool receive_within(port::linux_::SocketCanBus& bus, hal::CanFrame& frame
     pollfd p{bus.native_handle(), POLLIN, 0};
     poll(&p, 1, static_cast<int>(left.count() < 100 ? left.count() : 100));
   }
+}
+
+/// Frames the kernel dropped before any socket saw them: the per-CPU input backlog
+/// (netdev_max_backlog) that vcan and the SJA1000 driver feed overflows when a busy VM does not
+/// run its softirq in time; /proc/net/softnet_stat column 2 counts them (in hex), SO_RXQ_OVFL
+/// does not.
+inline std::uint64_t softnet_drops() {
+  std::FILE* f = std::fopen("/proc/net/softnet_stat", "r");
+  if (f == nullptr) return 0;
+  std::uint64_t total = 0;
+  unsigned processed = 0;
+  unsigned dropped = 0;
+  char rest[512];
+  while (std::fscanf(f, "%x %x", &processed, &dropped) == 2) {
+    total += dropped;
+    if (std::fgets(rest, sizeof rest, f) == nullptr) break;
+  }
+  std::fclose(f);
+  return total;
 }
 
 /// The folder for logs that outlive the VM (SPB_VM_OUT), else /tmp.

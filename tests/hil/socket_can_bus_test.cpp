@@ -194,6 +194,7 @@ TEST_F(Vcan, OwnFramesComeBackAsConfirmationOnlyWhenAsked) {
 }
 
 TEST_F(Vcan, ReceiveQueueOverflowIsCounted) {
+  const std::uint64_t drops_before = spb::test::softnet_drops();
   SocketCanConfig small = config_for("vcan0");
   small.receive_buffer_bytes = 1;
   SocketCanBus receiver;
@@ -220,7 +221,11 @@ TEST_F(Vcan, ReceiveQueueOverflowIsCounted) {
   const auto s = receiver.status();
   EXPECT_GT(received, 0U);
   EXPECT_GT(s.rx_overflows, 0U) << "a 3000-frame burst into the smallest buffer must overflow";
-  EXPECT_EQ(received + s.rx_overflows, kSent) << "every frame is either received or counted lost";
+  // A busy VM also drops some of the burst in the kernel's input backlog, before any socket
+  // (a run of the hil label beside a build lost 103): counted there, not by the socket.
+  const auto kernel_drops = spb::test::softnet_drops() - drops_before;
+  EXPECT_EQ(received + s.rx_overflows + kernel_drops, kSent)
+      << "every frame is received or counted lost (socket or kernel input backlog)";
 }
 
 TEST_F(Vcan, ErrorFramesDriveBusStateAndBusOffSendsNothingStale) {
