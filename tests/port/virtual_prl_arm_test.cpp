@@ -1002,7 +1002,8 @@ TEST(VirtualPrlArm, TheIndependentCheckerRefusesASyncGapAsLongAsTheDrivesSetpoin
   }
   ASSERT_GT(syncs.size(), 100U);
   const co::CanopenConfig<kDofs> config = lwa4_config(co::OperationMode::InterpolatedPosition);
-  const double timeout_s = config.joint.sync_timeout_factor * std::chrono::duration<double>(kExchange).count();
+  const double period_s = std::chrono::duration<double>(kExchange).count();
+  const double timeout_s = config.joint.sync_timeout_factor * period_s;
   // Every frame from the middle SYNC on is shifted later by `delay`: one SYNC gap of the
   // exchange period plus `delay`.
   const auto with_gap = [&](double delay, const std::string& name) {
@@ -1018,7 +1019,6 @@ TEST(VirtualPrlArm, TheIndependentCheckerRefusesASyncGapAsLongAsTheDrivesSetpoin
     std::fclose(out);
     return path;
   };
-  const double period_s = std::chrono::duration<double>(kExchange).count();
   EXPECT_EQ(independent_check(with_gap(timeout_s - 2 * period_s, "/ip-gap-short.log")), 0);
   EXPECT_NE(independent_check(with_gap(timeout_s, "/ip-gap-long.log")), 0);
 }
